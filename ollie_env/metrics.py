@@ -1,0 +1,105 @@
+"""Facts about a motion, computed from reference arrays alone.
+
+Used by the optimizer's summary, the report, the simulator check, the
+environment and training, so every consumer means the same thing by
+"peak wheel height", "airtime" or "ground reaction force".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .reference import ReferenceMotion
+
+CONTACT_TOL = 1e-3  # m: a gap below this counts as touching
+
+
+def wheel_gaps(ref: ReferenceMotion) -> np.ndarray:
+    """(N, 2) height of the back and front wheel above the ground beneath them [m]."""
+    return ref["contact_gap"][:, [ref.contact("back_wheel"), ref.contact("front_wheel")]]
+
+
+def peak_wheel_height(ref: ReferenceMotion) -> float:
+    """Highest height reached by the lower of the two wheels [m]."""
+    return float(np.max(np.min(wheel_gaps(ref), axis=1)))
+
+
+def airborne_mask(ref: ReferenceMotion, tol: float = CONTACT_TOL) -> np.ndarray:
+    """(N,) True where both wheels are off the ground."""
+    return np.all(wheel_gaps(ref) > tol, axis=1)
+
+
+def airtime(ref: ReferenceMotion, tol: float = CONTACT_TOL) -> float:
+    """Duration [s] of the longest stretch with both wheels off the ground.
+
+    Measured from the last node on the ground before the stretch to the first
+    node on the ground after it (the board leaves and lands between nodes).
+    """
+    air = airborne_mask(ref, tol)
+    t = ref["t"]
+    best, n, i = 0.0, len(air), 0
+    while i < n:
+        if not air[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and air[j]:
+            j += 1
+        start, end = max(i - 1, 0), min(j, n - 1)
+        best = max(best, float(t[end] - t[start]))
+        i = j
+    return best
+
+
+def vertical_grf(ref: ReferenceMotion) -> np.ndarray:
+    """(N,) vertical ground reaction force on both wheels together [N]."""
+    idx = [ref.contact("back_wheel"), ref.contact("front_wheel")]
+    return ref["contact_force"][:, idx, 1].sum(axis=1)
+
+
+def rider_body_weight(ref: ReferenceMotion) -> float:
+    """BW of the rider [N] (board mass excluded), from the file's body masses."""
+    masses = ref["body_mass"]
+    rider = masses[[i for i, n in enumerate(ref["body_names"]) if n != "board"]].sum()
+    g = float(ref.meta.get("params", {}).get("gravity", 9.81))
+    return float(rider * g)
+
+
+def moving_average(x: np.ndarray, width: int = 3) -> np.ndarray:
+    """Centred moving average (the paper's 3-point filter); ends use what exists."""
+    kernel = np.ones(width)
+    num = np.convolve(x, kernel, mode="same")
+    den = np.convolve(np.ones_like(x), kernel, mode="same")
+    return num / den
+
+
+def peak_grf_bw(ref: ReferenceMotion) -> dict[str, float]:
+    """Peak take-off and landing GRF in rider BW (definitions in docs/report.md).
+
+    Take-off: maximum of the summed wheel GRF up to the tail strike, or, with no
+    pop, up to the last node with ground contact before the airborne phase.
+    Landing: maximum after the board first touches down again.
+    """
+    grf = vertical_grf(ref) / rider_body_weight(ref)
+    air = airborne_mask(ref)
+    n = len(grf)
+    if ref["impact_nodes"].size:
+        takeoff_end = int(ref["impact_nodes"][0])
+    else:
+        first_air = int(np.argmax(air)) if air.any() else n - 1
+        takeoff_end = max(first_air - 1, 0)
+    if air.any():
+        first_air = int(np.argmax(air))
+        after = np.nonzero(~air[first_air:])[0]
+        touchdown = first_air + int(after[0]) if after.size else n - 1
+    else:
+        touchdown = takeoff_end + 1
+    # the force at node n acts on the gap at node n+1: a touchdown at node k
+    # shows up in the force at node k-1
+    landing_start = max(touchdown - 1, takeoff_end + 1)
+    return {
+        "takeoff": float(grf[: takeoff_end + 1].max()),
+        "landing": float(grf[landing_start:].max()) if landing_start < n else float("nan"),
+        "takeoff_node": int(np.argmax(grf[: takeoff_end + 1])),
+        "touchdown_node": int(touchdown),
+    }

@@ -1,0 +1,207 @@
+"""The physical model of the skater and skateboard: one source of truth.
+
+Every number of the model lives in :class:`SkaterParams`. Quantities that follow
+from others (inertias, body weight, total mass) are properties, never stored
+defaults, so they cannot go stale when a primary quantity is overridden.
+
+Conventions: SI units, world frame with x forward (direction of travel) and
+y up, angles in radians, counter-clockwise positive.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+#: Generalised coordinates (paper eq. 1). Board pose, pelvis pose, torso angle
+#: relative to the pelvis line, back hip angle, back leg extension, front hip
+#: angle, front leg extension.
+Q_NAMES: tuple[str, ...] = (
+    "x_s",
+    "y_s",
+    "th_s",
+    "x_p",
+    "y_p",
+    "th_p",
+    "th_t",
+    "th_b",
+    "r_b",
+    "th_f",
+    "r_f",
+)
+NQ = len(Q_NAMES)
+#: Indices of the board coordinates and of the rider coordinates in ``q``.
+BOARD_DOFS = (0, 1, 2)
+RIDER_DOFS = tuple(range(3, NQ))
+#: Rider joint coordinates (what a joint-space controller acts on).
+JOINT_DOFS = (6, 7, 8, 9, 10)
+
+#: Actuator efforts: torso-pelvis torque, back hip torque, back leg force,
+#: front hip torque, front leg force. Units N*m and N.
+U_NAMES: tuple[str, ...] = ("tau_t", "tau_b", "F_b", "tau_f", "F_f")
+NU = len(U_NAMES)
+#: The coordinate each actuator drives (index into ``q``).
+U_DOF: tuple[int, ...] = (6, 7, 8, 9, 10)
+#: Which actuators are prismatic forces (the others are hinge torques).
+U_IS_FORCE: tuple[bool, ...] = (False, False, True, False, True)
+
+#: Rigid bodies, in the order used by reference files.
+BODY_NAMES: tuple[str, ...] = (
+    "board",
+    "torso",
+    "pelvis",
+    "back_upper_leg",
+    "back_lower_leg",
+    "front_upper_leg",
+    "front_lower_leg",
+)
+
+#: Points of the board that touch the ground, and the feet that touch the deck.
+GROUND_POINTS: tuple[str, ...] = ("back_wheel", "front_wheel", "tail", "nose")
+FEET: tuple[str, ...] = ("back_foot", "front_foot")
+
+
+@dataclass(frozen=True)
+class SkaterParams:
+    """Primary physical quantities of the skateboard and rider (SI units).
+
+    Board: a rigid deck of zero thickness with massless wheels. The deck runs
+    from the tail (``-deck_length/2`` along the deck) to the nose
+    (``+deck_length/2``); the wheels' ground-contact points sit at
+    ``+-wheelbase/2`` along the deck and ``ground_clearance`` below the deck line.
+
+    Rider: an open chain. The torso hinges at the pelvis centre; the hips are
+    at the two ends of the pelvis; each leg is an upper link and a lower link
+    that slides along the upper link's axis, with extension ``r`` in
+    ``[0, leg_extension_max]``. The foot is the far end of the lower link.
+    Every link is a slender rod: inertia ``m l^2 / 12`` about its centre.
+    """
+
+    # --- skateboard ---
+    deck_mass: float = 2.0  # kg
+    deck_length: float = 0.80  # m
+    wheelbase: float = 0.45  # m
+    ground_clearance: float = 0.09  # m, wheel contact point below the deck line
+    tail_restitution: float = 0.6  # maple on concrete
+    # --- rider ---
+    torso_mass: float = 36.5  # kg
+    torso_length: float = 0.80  # m
+    pelvis_mass: float = 7.3  # kg
+    pelvis_length: float = 0.40  # m
+    upper_leg_mass: float = 7.3  # kg, each leg
+    upper_leg_length: float = 0.45  # m
+    lower_leg_mass: float = 7.3  # kg, each leg
+    lower_leg_length: float = 0.45  # m
+    leg_extension_max: float = 0.45  # m, prismatic travel (min is 0)
+    foot_friction: float = 0.78  # rubber sole on grip tape
+    # --- actuation bounds, in body weights (BW) and BW*m ---
+    leg_force_max_bw: float = 3.0
+    torque_max_bwm: float = 1.0
+    # --- environment ---
+    gravity: float = 9.81  # m/s^2
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
+                raise TypeError(f"SkaterParams.{f.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"SkaterParams.{f.name} must be finite, got {value}")
+            if value <= 0 and f.name != "tail_restitution":
+                raise ValueError(f"SkaterParams.{f.name} must be positive, got {value}")
+        if not 0.0 <= self.tail_restitution <= 1.0:
+            raise ValueError(
+                f"SkaterParams.tail_restitution must lie in [0, 1], got {self.tail_restitution}"
+            )
+        if self.wheelbase >= self.deck_length:
+            raise ValueError(
+                f"SkaterParams.wheelbase ({self.wheelbase}) must be shorter than "
+                f"deck_length ({self.deck_length})"
+            )
+
+    # --- derived quantities (never stored) ---
+    @property
+    def rider_mass(self) -> float:
+        """Rider mass [kg] (the board excluded)."""
+        return self.torso_mass + self.pelvis_mass + 2 * (self.upper_leg_mass + self.lower_leg_mass)
+
+    @property
+    def total_mass(self) -> float:
+        """Rider plus board [kg]."""
+        return self.rider_mass + self.deck_mass
+
+    @property
+    def body_weight(self) -> float:
+        """BW: rider mass times gravity [N]. Forces are reported in BW."""
+        return self.rider_mass * self.gravity
+
+    @property
+    def deck_inertia(self) -> float:
+        """Deck inertia about its centre [kg m^2] (thin rod)."""
+        return self.deck_mass * self.deck_length**2 / 12.0
+
+    @property
+    def leg_force_max(self) -> float:
+        """Prismatic actuator bound [N]."""
+        return self.leg_force_max_bw * self.body_weight
+
+    @property
+    def torque_max(self) -> float:
+        """Hinge torque bound [N*m]."""
+        return self.torque_max_bwm * self.body_weight
+
+    def effort_bounds(self) -> tuple[list[float], list[float]]:
+        """Lower and upper bounds of ``u`` in SI units, in ``U_NAMES`` order."""
+        hi = [self.leg_force_max if is_f else self.torque_max for is_f in U_IS_FORCE]
+        return [-v for v in hi], hi
+
+    def body_masses(self) -> list[float]:
+        """Masses [kg] in ``BODY_NAMES`` order."""
+        return [
+            self.deck_mass,
+            self.torso_mass,
+            self.pelvis_mass,
+            self.upper_leg_mass,
+            self.lower_leg_mass,
+            self.upper_leg_mass,
+            self.lower_leg_mass,
+        ]
+
+    def body_lengths(self) -> list[float]:
+        """Lengths [m] in ``BODY_NAMES`` order."""
+        return [
+            self.deck_length,
+            self.torso_length,
+            self.pelvis_length,
+            self.upper_leg_length,
+            self.lower_leg_length,
+            self.upper_leg_length,
+            self.lower_leg_length,
+        ]
+
+    def body_inertias(self) -> list[float]:
+        """Inertias about each body's centre [kg m^2] (slender rods)."""
+        return [m * length**2 / 12.0 for m, length in zip(self.body_masses(), self.body_lengths())]
+
+    # --- construction helpers ---
+    def replace(self, **changes: Any) -> "SkaterParams":
+        """A copy with some fields changed (validated like a new instance)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> "SkaterParams":
+        """Build from a mapping; unknown keys are an error naming the key."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise KeyError(f"unknown SkaterParams key(s): {', '.join(unknown)}")
+        return cls(**{k: float(v) for k, v in values.items()})
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))

@@ -1,0 +1,130 @@
+"""Re-check a reference against the current model, body by body.
+
+A reference is only as good as the model that made it. :func:`audit` recomputes
+from the file's arrays (not the optimizer's internals) the equation-of-motion
+residuals, the integrator and impact map, and every contact rule, so a change
+to the model cannot leave a shipped reference stale silently.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ollie_env.model import SkaterParams
+from ollie_env.reference import ReferenceMotion
+
+from . import contacts
+from .dynamics import eom_functions
+from .problem import eom_row_scale
+
+TOLERANCES = {
+    "eom": 1e-5,  # scaled residual (acceleration in g)
+    "integrator": 1e-6,  # m, m/s
+    "impact": 1e-5,  # m/s
+    "penetration": 1e-5,  # m
+    "negative_force": 1e-5,  # BW
+    "complementarity": 1e-5,  # BW*m and BW*m/s
+    "friction_cone": 1e-5,  # BW
+    "friction_direction": 1e-5,  # BW*m/s
+}
+
+
+@dataclass(frozen=True)
+class AuditResult:
+    errors: dict[str, float]
+
+    @property
+    def failures(self) -> dict[str, float]:
+        return {k: v for k, v in self.errors.items() if v > TOLERANCES[k]}
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+
+def params_of(ref: ReferenceMotion) -> SkaterParams:
+    return SkaterParams.from_dict(ref.meta["params"])
+
+
+def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResult:
+    """Check dynamics, integrator, impact and contact rules of a reference."""
+    p = params or params_of(ref)
+    settings = ref.meta.get("settings", {})
+    bw = p.body_weight
+    f = eom_functions(p)
+    q, dq, ddq, u, t = ref["q"], ref["dq"], ref["ddq"], ref["u"], ref["t"]
+    n = ref.nodes
+    ci = {name: ref.contact(name) for name in ref["contact_names"]}
+    force = ref["contact_force"]
+    wheels = force[:, [ci["back_wheel"], ci["front_wheel"]], 1]
+    theta = q[:, 2]
+    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
+    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
+    feet_idx = [ci["back_foot"], ci["front_foot"]]
+    f_t = np.einsum("nj,nkj->nk", e_s, force[:, feet_idx])
+    f_n = np.einsum("nj,nkj->nk", n_s, force[:, feet_idx])
+    stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
+    scale = eom_row_scale(p)
+    feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet
+    for j in range(2):
+        feet_forces[0, j::2] = f_t[:, j]
+        feet_forces[1, j::2] = f_n[:, j]
+    residual = f["residual"].map(n)(q.T, dq.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
+    eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
+
+    dt = np.diff(t)
+    pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * dq[1:]).max()
+    vel_step = dq[1:] - dq[:-1] - dt[:, None] * ddq[:-1]
+    impacts = set(ref["impact_nodes"].tolist())
+    impact_err = 0.0
+    for k in impacts:
+        before = dq[k] + dt[k] * ddq[k]
+        expected = _impact_after(p, q[k], dq[k], before, settings.get("impact", "consistent"))
+        impact_err = max(impact_err, float(np.abs(dq[k + 1] - expected).max()))
+        vel_step[k] = 0.0
+    vel_err = np.abs(vel_step).max()
+
+    gaps = ref["contact_gap"]
+    penetration = float(max(0.0, -gaps.min()))
+    normals_bw = np.column_stack([wheels, f_n]) / bw
+    negative = float(max(0.0, -normals_bw.min()))
+    gap_idx = [ci["back_wheel"], ci["front_wheel"]] + feet_idx
+    gap_next = np.vstack([gaps[1:, gap_idx], gaps[-1:, gap_idx]])
+    comp = np.abs(normals_bw * gap_next).max()
+    mu = p.foot_friction
+    cone = float(max(0.0, (np.abs(f_t) - mu * f_n).max() / bw))
+    slip = ref["contact_slip"][:, feet_idx]
+    slip_next = np.vstack([slip[1:], slip[-1:]])
+    # friction on the foot opposes its slip; while slipping it sits on the cone
+    opposing = float(max(0.0, (f_t * slip_next).max() / bw))
+    below_cone = (mu * f_n - np.abs(f_t)) / bw
+    sliding = float(np.abs(below_cone * slip_next).max())
+    errors = {
+        "eom": eom_err,
+        "integrator": float(max(pos_err, vel_err)),
+        "impact": impact_err,
+        "penetration": penetration,
+        "negative_force": negative,
+        "complementarity": float(max(comp, sliding)),
+        "friction_cone": cone,
+        "friction_direction": opposing,
+    }
+    return AuditResult(errors)
+
+
+def _impact_after(p: SkaterParams, q: np.ndarray, dq: np.ndarray, before: np.ndarray,
+                  impact: str) -> np.ndarray:
+    """Velocity after the tail impact predicted by the model's impact map."""
+    half = p.deck_length / 2
+    jac = np.array([[0.0, 1.0, -half * np.cos(q[2])]])  # d(tail y)/d(board q)
+    after = before.copy()
+    if impact == "paper":
+        v_tail = dq[1] - half * np.cos(q[2]) * dq[2]
+        after[1] = -p.tail_restitution * v_tail + before[1]
+        return after
+    mass = np.diag([p.deck_mass, p.deck_mass, p.deck_inertia])
+    board_after, _ = contacts.restitution_impulse(mass, jac, before[:3], p.tail_restitution)
+    after[:3] = np.asarray(board_after).ravel()
+    return after

@@ -1,0 +1,176 @@
+"""Command line: ``python -m trajopt solve | check | report``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ollie_env import metrics
+from ollie_env.reference import ReferenceError, ReferenceMotion
+
+from .settings import MANOEUVRES, build_settings, load_config_file
+
+
+def _parse_sets(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m trajopt",
+                                     description="Trajectory optimisation of the ollie.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    solve = sub.add_parser("solve", help="solve a manoeuvre and write its reference")
+    solve.add_argument("manoeuvre", type=str.upper, choices=MANOEUVRES)
+    solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
+    solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
+    solve.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a model or problem setting (repeatable)")
+    solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
+    solve.add_argument("--impact", choices=("consistent", "paper"),
+                       help="tail impact map (default: consistent)")
+    solve.add_argument("--warm-start", type=Path, help="reference file to start from")
+    solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
+    solve.add_argument("--figures", type=Path, help="also write figures to this folder")
+    solve.add_argument("--quiet", action="store_true", help="no progress output")
+
+    check = sub.add_parser("audit", help="re-check reference files against the model")
+    check.add_argument("references", nargs="+", type=Path)
+
+    report = sub.add_parser("report", help="figures and a summary for reference files")
+    report.add_argument("references", nargs="+", type=Path)
+    report.add_argument("--out", type=Path, required=True, help="output folder")
+    report.add_argument("--no-animation", action="store_true", help="skip the GIF")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "solve":
+            return cmd_solve(args)
+        if args.command == "audit":
+            return cmd_audit(args)
+        if args.command == "report":
+            return cmd_report(args)
+    except (ValueError, KeyError, FileNotFoundError, ReferenceError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"error: {message}", file=sys.stderr)
+        return 2
+    return 1
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .export import reference_from_values
+    from .facts import check_facts
+    from .guess import initial_guess
+    from .solve import DEFAULT_STAGES, WARM_STAGES, solve
+    from .warm_start import guess_from_reference
+
+    if args.out.suffix != ".npz":
+        raise ValueError(f"--out must end in .npz, got {args.out}")
+    overrides: dict = {}
+    if args.config:
+        overrides.update(load_config_file(args.config))
+    overrides.update(_parse_sets(args.sets))
+    if args.nodes is not None:
+        overrides["nodes"] = args.nodes
+    if args.impact is not None:
+        overrides["impact"] = args.impact
+    params, settings = build_settings(args.manoeuvre, overrides)
+    printer = None if args.quiet else print
+    if args.warm_start:
+        guess = guess_from_reference(ReferenceMotion.load(args.warm_start), params, settings)
+        stages = WARM_STAGES
+    else:
+        guess = initial_guess(params, settings, seed=args.seed)
+        stages = DEFAULT_STAGES
+    result = solve(params, settings, guess=guess, stages=stages, printer=printer)
+    stats = {
+        "status": result.status,
+        "success": result.success,
+        "iterations": result.iterations,
+        "wall_time_s": round(result.wall_time, 3),
+        "J_F": result.objective["J_F"],
+        "J_tau": result.objective["J_tau"],
+        "J_P": result.objective["J_P"],
+        "max_complementarity": result.max_complementarity,
+        "max_constraint_violation": result.max_violation,
+        "stages": result.stage_log,
+        "tail_impulse": result.extras.get("tail_impulse", 0.0),
+        "ipopt": {"linear_solver": "mumps", "tol": stages[-1].tol},
+        "warm_start": str(args.warm_start) if args.warm_start else None,
+        "seed": args.seed,
+    }
+    ref = reference_from_values(params, settings, result.values, stats)
+    facts = check_facts(ref, settings)
+    solved = result.solved and all(f.holds for f in facts)
+    ref.meta["solver"]["facts"] = {f.name: f.holds for f in facts}
+    ref.meta["solver"]["solved"] = solved
+    print(f"\n{settings.manoeuvre}: {'SOLVED' if solved else 'NOT SOLVED'}  "
+          f"({result.status}, {result.iterations} iterations, {result.wall_time:.1f} s)")
+    print(f"  J_F = {result.objective['J_F']:.4f}  J_tau = {result.objective['J_tau']:.4f}  "
+          f"J_P = {result.objective['J_P']:.2e}  max |complementarity| = "
+          f"{result.max_complementarity:.2e}")
+    print(f"  peak wheel height {metrics.peak_wheel_height(ref):.3f} m, "
+          f"airtime {metrics.airtime(ref):.3f} s")
+    for fact in facts:
+        print(f"  [{'x' if fact.holds else ' '}] {fact.name}: {fact.detail}")
+    if not solved:
+        failed = args.out.with_suffix(".failed.npz")
+        ref.save(failed)
+        print("worst-violated constraints:")
+        for name, row, col, value in result.worst_violations[:10]:
+            print(f"  {name}[{row}, node {col}]: {value:.2e}")
+        print(f"no reference written; debugging copy in {failed}", file=sys.stderr)
+        return 1
+    ref.save(args.out)
+    print(f"wrote {args.out}")
+    if args.figures:
+        from .report import write_figures
+
+        for path in write_figures(ref, args.figures, animation=True):
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_audit(args: argparse.Namespace) -> int:
+    from .audit import TOLERANCES, audit
+
+    worst = 0
+    for path in args.references:
+        ref = ReferenceMotion.load(path)
+        result = audit(ref)
+        status = "ok" if result.passed else "FAILED"
+        print(f"{path}: {status}")
+        for key, value in result.errors.items():
+            mark = "" if value <= TOLERANCES[key] else "  <-- above " + f"{TOLERANCES[key]:.0e}"
+            print(f"  {key:20s} {value:.2e}{mark}")
+        worst = max(worst, 0 if result.passed else 1)
+    return worst
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    start = time.perf_counter()
+    refs = [ReferenceMotion.load(p) for p in args.references]
+    written = write_report(refs, args.out, animation=not args.no_animation)
+    for path in written:
+        print(f"wrote {path}")
+    print(f"report done in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

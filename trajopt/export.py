@@ -1,0 +1,116 @@
+"""Turn a solved NLP into a :class:`ollie_env.reference.ReferenceMotion`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import ollie_env
+from ollie_env import kinematics as kin
+from ollie_env.model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES, U_NAMES, SkaterParams
+from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
+
+from .problem import ground_heights
+from .settings import ProblemSettings
+
+CONTACT_NAMES = GROUND_POINTS + FEET
+
+
+def node_times(s: ProblemSettings, h: np.ndarray) -> np.ndarray:
+    """Node times [s] from the step factors."""
+    return np.concatenate([[0.0], np.cumsum(s.master_step * np.ravel(h))])
+
+
+def ground_under(s: ProblemSettings, x: np.ndarray, solved: np.ndarray | None) -> np.ndarray:
+    """Ground height [m] under points at ``x``; the optimizer's own value where given."""
+    if not s.has_step:
+        return np.zeros_like(x)
+    if solved is not None:
+        return solved
+    before, after = ground_heights(s)
+    return np.where(x < s.step_edge_x, before, after)
+
+
+def reference_from_values(p: SkaterParams, s: ProblemSettings, values: dict[str, np.ndarray],
+                          stats: dict) -> ReferenceMotion:
+    """Build the reference arrays from the NLP's variable blocks (BW-scaled forces)."""
+    bw = p.body_weight
+    q, dq = values["q"].T, values["dq"].T
+    ddq = values["acc"].T * p.gravity
+    t = node_times(s, values["h"])
+    n = q.shape[0]
+    k = kin.evaluate(p, q, dq, ddq)
+    theta = q[:, 2]
+    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
+    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
+
+    points = np.concatenate([k["ground"], k["feet"]], axis=1)  # (N, 6, 2)
+    normals = np.zeros_like(points)
+    normals[:, :4] = [0.0, 1.0]
+    normals[:, 4:] = n_s[:, None, :]
+    solved_ground = values.get("ground_height")
+    ground = ground_under(s, k["ground"][:, :, 0], None if solved_ground is None
+                          else solved_ground.T)
+    gap = np.concatenate([k["ground"][:, :, 1] - ground, k["feet_deck"][:, :, 1]], axis=1)
+    # slip: velocity along the tangent (normal rotated by -90 deg)
+    vel_ground = np.stack([k["vel"][:, 0, :] + _spin_velocity(dq[:, 2], k["ground"][:, j] - q[:, :2])
+                           for j in range(4)], axis=1)
+    slip = np.concatenate([vel_ground[:, :, 0], k["feet_deck_vel"][:, :, 0]], axis=1)
+
+    force = np.zeros((n, len(CONTACT_NAMES), 2))
+    force[:, 0, 1] = values["wheel"][0] * bw
+    force[:, 1, 1] = values["wheel"][1] * bw
+    tangential = (values["friction_pos"] - values["friction_neg"]).T * bw  # (N, 2)
+    normal = values["foot_normal"].T * bw
+    for j in range(2):
+        force[:, 4 + j] = tangential[:, j, None] * e_s + normal[:, j, None] * n_s
+    impact_nodes = np.array([] if s.pop_node is None else [s.pop_node], dtype=np.int64)
+    if s.pop_node is not None:
+        # the tail's impulse, spread over the impact step, as an average force
+        kk = s.pop_node
+        force[kk, 2, 1] = stats.get("tail_impulse", 0.0) / (t[kk + 1] - t[kk])
+
+    u = values["u"].T.copy()
+    u *= bw  # torques in BW*m -> N*m and forces in BW -> N
+    arrays = {
+        "t": t,
+        "q": q,
+        "dq": dq,
+        "ddq": ddq,
+        "q_names": np.array(Q_NAMES),
+        "u": u,
+        "u_names": np.array(U_NAMES),
+        "body_names": np.array(BODY_NAMES),
+        "body_mass": np.array(p.body_masses()),
+        "body_inertia": np.array(p.body_inertias()),
+        "body_pos": k["pos"],
+        "body_angle": k["ang"],
+        "body_vel": k["vel"],
+        "body_omega": k["omega"],
+        "body_acc": k["acc"],
+        "body_alpha": k["alpha"],
+        "contact_names": np.array(CONTACT_NAMES),
+        "contact_surface": np.array(["ground"] * 4 + ["deck"] * 2),
+        "contact_point": points,
+        "contact_normal": normals,
+        "contact_gap": gap,
+        "contact_slip": slip,
+        "contact_force": force,
+        "impact_nodes": impact_nodes,
+        "joint_stop_force": (values["stop_out"] - values["stop_in"]).T * bw,
+    }
+    meta = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "toolkit_version": ollie_env.__version__,
+        "manoeuvre": s.manoeuvre,
+        "params": p.to_dict(),
+        "settings": s.to_dict(),
+        "solver": stats,
+        "units": "SI; forces on the contact owner from the surface; world frame x forward, y up",
+    }
+    return ReferenceMotion(arrays, meta)
+
+
+def _spin_velocity(omega: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """Velocity ``omega x rel`` of points rigidly attached to a spinning body."""
+    return np.column_stack([-omega * rel[:, 1], omega * rel[:, 0]])

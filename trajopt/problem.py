@@ -1,0 +1,317 @@
+"""Transcription of the ollie into a nonlinear program (paper section II-B).
+
+Decision variables live on N nodes; the dynamics are enforced with
+semi-implicit Euler (paper eqs. 2-3) and per-node step factors ``h_n``. Forces
+are decision variables in body weights (BW), accelerations in g, so the NLP
+sees numbers of order one. Contacts come from :mod:`trajopt.contacts`; the
+manoeuvre's boundary conditions from :class:`trajopt.settings.ProblemSettings`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from ollie_env import kinematics as kin
+from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
+
+from . import contacts
+from .dynamics import eom_functions
+from .nlp_blocks import Constraints, DecisionVariables
+from .settings import ProblemSettings
+
+if TYPE_CHECKING:
+    from .schedule import ContactSchedule
+
+LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
+
+
+def eom_row_scale(p: SkaterParams) -> np.ndarray:
+    """Per-row scale of the EOM residual: the diagonal of M at a standing pose times g."""
+    q = np.array([0.225, 0.09, 0, 0.225, 0.84, 0, np.pi / 2, 0, 0.3, 0, 0.3])
+    mass = np.asarray(eom_functions(p)["mass_matrix"](q))
+    return np.diag(mass) * p.gravity
+
+
+@dataclass
+class NodeFunctions:
+    """Per-node SX functions, mapped over the nodes by the transcription."""
+
+    eom: ca.Function  # scaled EOM residual
+    geometry: ca.Function  # contact geometry of one node
+    tail_velocity: ca.Function  # vertical velocity of the tail (paper impact map)
+    tail_jacobian: ca.Function  # d(tail y)/d(board q)
+
+
+def build_node_functions(p: SkaterParams) -> NodeFunctions:
+    bw, g = p.body_weight, p.gravity
+    q, dq, acc = ca.SX.sym("q", NQ), ca.SX.sym("dq", NQ), ca.SX.sym("acc", NQ)
+    u = ca.SX.sym("u", NU)
+    wheel, stops = ca.SX.sym("wheel", 2), ca.SX.sym("stops", 2)
+    tangential, normal = ca.SX.sym("ft", 2), ca.SX.sym("fn", 2)
+    effort_si = ca.vertcat(*[u[k] * bw for k in range(NU)])
+    feet_si = ca.vertcat(tangential.T, normal.T) * bw
+    residual = eom_functions(p)["residual"](q, dq, acc * g, effort_si, wheel * bw, feet_si,
+                                            stops * bw)
+    residual = residual / eom_row_scale(p)
+    eom = ca.Function("eom_scaled", [q, dq, acc, u, wheel, tangential, normal, stops],
+                      [residual])
+    points = kin.ground_points(q, p)
+    fb, ff = kin.feet(q, p)
+    along_b, above_b = kin.to_deck_frame(q, fb)
+    along_f, above_f = kin.to_deck_frame(q, ff)
+    along = ca.vertcat(along_b, along_f)
+    geometry = ca.Function(
+        "geometry", [q, dq],
+        [ca.vertcat(*[pt[0] for pt in points]), ca.vertcat(*[pt[1] for pt in points]),
+         along, ca.vertcat(above_b, above_f), ca.jtimes(along, q, dq)],
+        ["q", "dq"], ["x", "y", "along", "above", "slip"],
+    )
+    tail_y = points[2][1]
+    tail_velocity = ca.Function("tail_velocity", [q, dq], [ca.jtimes(tail_y, q, dq)])
+    tail_jacobian = ca.Function("tail_jacobian", [q], [ca.jacobian(tail_y, q[:3])])
+    return NodeFunctions(eom, geometry, tail_velocity, tail_jacobian)
+
+
+def _next(x):
+    """Columns shifted by one node; the last node pairs with itself."""
+    return ca.horzcat(x[:, 1:], x[:, -1])
+
+
+@dataclass
+class OllieProblem:
+    """The NLP of one manoeuvre: variables, constraints, objective parts."""
+
+    params: SkaterParams
+    settings: ProblemSettings
+    variables: DecisionVariables = field(default_factory=DecisionVariables)
+    constraints: Constraints = field(default_factory=Constraints)
+    products: dict[str, ca.MX] = field(default_factory=dict)
+    objective_parts: dict[str, ca.MX] = field(default_factory=dict)
+    extra_outputs: dict[str, ca.MX] = field(default_factory=dict)
+    #: NLP parameters (changed between stages without rebuilding the solver)
+    parameters: dict[str, ca.MX] = field(default_factory=lambda: {
+        "penalty_scale": ca.MX.sym("penalty_scale"),
+        "friction_smoothing": ca.MX.sym("friction_smoothing"),
+    })
+
+    @property
+    def bw(self) -> float:
+        return self.params.body_weight
+
+
+def ground_heights(s: ProblemSettings) -> tuple[float, float]:
+    """Ground height before and after the step edge [m]."""
+    if not s.has_step:
+        return 0.0, 0.0
+    return (s.step_height, 0.0) if s.step_down else (0.0, s.step_height)
+
+
+def transcribe(p: SkaterParams, s: ProblemSettings,
+               schedule: "ContactSchedule | None" = None) -> OllieProblem:
+    """Build the NLP for parameters ``p`` and settings ``s``.
+
+    With a ``schedule`` (see :mod:`trajopt.schedule`) the contacts follow it
+    instead of complementarity: the relaxed problem of a cold start's first
+    stage. Both variants share one variable layout, so either warm-starts the
+    other.
+    """
+    prob = OllieProblem(p, s)
+    V, C = prob.variables, prob.constraints
+    fn = build_node_functions(p)
+    N = s.nodes
+    fmax = s.contact_force_max_bw
+
+    # ---------------- variables ----------------
+    q_lo = np.array([-2, -0.5, -np.pi / 2, -2, -0.5, -np.pi / 2, np.pi / 4, -np.pi / 2, 0,
+                     -np.pi / 2, 0])
+    q_hi = np.array([6, 3, np.pi / 2, 6, 4, np.pi / 2, 3 * np.pi / 4, np.pi / 2,
+                     p.leg_extension_max, np.pi / 2, p.leg_extension_max])
+    v_hi = np.array([s.speed_max if i in LINEAR_DOFS else s.spin_max for i in range(NQ)])
+    q = V.add("q", NQ, N, q_lo[:, None], q_hi[:, None])
+    dq = V.add("dq", NQ, N, -v_hi[:, None], v_hi[:, None])
+    acc = V.add("acc", NQ, N, -200, 200)  # [g]
+    h = V.add("h", 1, N - 1, s.step_factor_min, s.step_factor_max, 1.0)
+    u_hi = np.array([p.leg_force_max_bw if f else p.torque_max_bwm for f in U_IS_FORCE])
+    u = V.add("u", NU, N, -u_hi[:, None], u_hi[:, None])
+    wheel = V.add("wheel", 2, N, 0, fmax)
+    normal = V.add("foot_normal", 2, N, 0, fmax)
+    fric_pos = V.add("friction_pos", 2, N, 0, fmax)
+    fric_neg = V.add("friction_neg", 2, N, 0, fmax)
+    slip_pos = V.add("slip_pos", 2, N, 0, s.speed_max)
+    slip_neg = V.add("slip_neg", 2, N, 0, s.speed_max)
+    stop_out = V.add("stop_out", 2, N, 0, fmax)
+    stop_in = V.add("stop_in", 2, N, 0, fmax)
+    start_speed = V.add("start_speed", 1, 1, 0, s.initial_speed_max)
+
+    dt = s.master_step * h  # (1, N-1) [s]
+    dt_node = ca.horzcat(dt, dt[:, -1])  # weight of each node's effort
+
+    # ---------------- dynamics ----------------
+    eom = fn.eom.map(N)
+    tangential = fric_pos - fric_neg
+    C.equal("eom", eom(q, dq, acc, u, wheel, tangential, normal, stop_out - stop_in))
+    g = p.gravity
+    dt_rep = ca.repmat(dt, NQ, 1)
+    vel_res = dq[:, 1:] - dq[:, :-1] - dt_rep * acc[:, :-1] * g
+    pos_res = q[:, 1:] - q[:, :-1] - dt_rep * dq[:, 1:]
+    C.equal("integrate_q", pos_res)
+    k = s.pop_node
+    if k is None:
+        C.equal("integrate_dq", vel_res)
+    else:
+        keep = list(range(k)) + list(range(k + 1, N - 1))
+        C.equal("integrate_dq", vel_res[:, keep])
+        before = dq[:, k] + dt[0, k] * acc[:, k] * g
+        if s.impact == "consistent":
+            jac = fn.tail_jacobian(q[:, k])
+            board_mass = ca.diag(ca.DM([p.deck_mass, p.deck_mass, p.deck_inertia]))
+            after_board, impulse = contacts.restitution_impulse(
+                board_mass, jac, before[:3], p.tail_restitution)
+            after = ca.vertcat(after_board, before[3:])
+            prob.extra_outputs["tail_impulse"] = impulse
+            C.add("tail_approaches", ca.mtimes(jac, before[:3]), -np.inf, 0.0)
+        else:  # paper eq. 7: only the board's vertical velocity changes
+            v_tail = fn.tail_velocity(q[:, k], dq[:, k])
+            after = ca.vertcat(before[0], -p.tail_restitution * v_tail + before[1], before[2:])
+            prob.extra_outputs["tail_impulse"] = p.deck_mass * (after[1] - before[1])
+        C.equal("impact_map", dq[:, k + 1] - after)
+
+    # ---------------- contacts ----------------
+    geo = fn.geometry.map(N)
+    gx, gy, along, above, slip = geo(q, dq)
+    _, _, _, _, slip_after = geo(_next(q), _next(dq))
+    h_before, h_after = ground_heights(s)
+    if s.has_step:
+        ahead = V.add("step_ahead", 4, N, 0, 10)
+        behind = V.add("step_behind", 4, N, 0, 10)
+        lo, hi = sorted((h_before, h_after))
+        ground = V.add("ground_height", 4, N, lo, hi)
+        split, step_products = contacts.step_ground(gx, s.step_edge_x, h_before, h_after,
+                                                    ahead, behind, ground)
+        C.equal("step_split", split)
+        if schedule is None:
+            prob.products["step"] = ca.vertcat(*step_products)
+        else:
+            _fix_step_sides(V, schedule, h_before, h_after)
+        gap = gy - ground
+    else:
+        gap = gy
+    prob.extra_outputs["ground_gap"] = gap
+    C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
+    wheel_gap_next = _next(gap[:2, :])
+    C.at_least("foot_gap", above)
+    half = p.deck_length / 2
+    C.add("foot_on_deck", along, np.array([[-half], [0.0]]), np.array([[0.0], [half]]))
+    mu = p.foot_friction
+    C.equal("slip_split", slip_after - (slip_pos - slip_neg))
+    C.at_least("friction_cone", contacts.friction_cone(mu, normal, fric_pos, fric_neg))
+    ext_next = _next(q[[8, 10], :])
+    if schedule is None:
+        prob.products["wheel_ground"] = ca.vertcat(
+            *contacts.unilateral_contact(wheel_gap_next, wheel))
+        prob.products["foot_deck"] = ca.vertcat(
+            *contacts.unilateral_contact(_next(above), normal),
+            *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg),
+        )
+        prob.products["hard_stop"] = ca.vertcat(
+            *contacts.hard_stop(ext_next, 0.0, p.leg_extension_max, stop_out, stop_in))
+    else:
+        # smooth Coulomb law: friction opposes slip, saturating at the cone
+        eps = prob.parameters["friction_smoothing"]
+        smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
+        C.equal("smooth_friction", smooth)
+        _scheduled_contact(V, C, "wheel", "wheel_contact", wheel_gap_next, schedule.wheels)
+        _scheduled_contact(V, C, "foot_normal", "foot_contact", _next(above), schedule.feet)
+        V.fix("stop_out", slice(None), slice(None), 0.0)
+        V.fix("stop_in", slice(None), slice(None), 0.0)
+
+    # ---------------- boundary conditions ----------------
+    _boundary_conditions(prob, q, dq, gap, along, above, start_speed, h_before)
+
+    # ---------------- objective ----------------
+    forces = u[[2, 4], :]
+    torques = u[[0, 1, 3], :]
+    prob.objective_parts["J_F"] = ca.sum2(ca.sum1(forces**2) * dt_node)
+    prob.objective_parts["J_tau"] = ca.sum2(ca.sum1(torques**2) * dt_node)
+    total_products = 0
+    weighted = 0
+    for name, expr in prob.products.items():
+        part = ca.sum1(ca.sum2(expr))
+        total_products += part
+        gain = s.ground_penalty_gain if name in ("wheel_ground", "step") else 1.0
+        weighted += gain * part
+    prob.objective_parts["J_P"] = total_products
+    prob.objective_parts["penalty"] = prob.parameters["penalty_scale"] * s.alpha * weighted
+    return prob
+
+
+def _scheduled_contact(V: DecisionVariables, C: Constraints, force: str, name: str,
+                       gap_next, active: np.ndarray) -> None:
+    """Closed gap where the schedule says contact; zero force elsewhere."""
+    entries = [gap_next[i, n] for i, n in zip(*np.nonzero(active))]
+    if entries:
+        C.equal(name, ca.vertcat(*entries))
+    for i in range(active.shape[0]):
+        V.fix(force, i, ~active[i], 0.0)
+
+
+def _fix_step_sides(V: DecisionVariables, schedule, h_before: float, h_after: float) -> None:
+    """Keep each ground point on its scheduled side of the step edge."""
+    ahead = schedule.ahead
+    b_ahead, b_behind = V.blocks["step_ahead"], V.blocks["step_behind"]
+    b_ahead.upper[~ahead] = 0.0
+    b_behind.upper[ahead] = 0.0
+    level = np.where(ahead, h_after, h_before)
+    ground = V.blocks["ground_height"]
+    ground.lower[...] = level
+    ground.upper[...] = level
+    ground.guess[...] = level
+
+
+def _boundary_conditions(prob: OllieProblem, q, dq, gap, along, above, start_speed,
+                         start_ground: float) -> None:
+    p, s, C, V = prob.params, prob.settings, prob.constraints, prob.variables
+    last = s.nodes - 1
+    # start: board level on its wheels, feet on the deck where the skater puts them
+    V.fix("q", 0, 0, s.start_back_wheel_x + p.wheelbase / 2)
+    V.fix("q", 1, 0, start_ground + p.ground_clearance)
+    V.fix("q", 2, 0, 0.0)
+    C.equal("start_feet_along", along[:, 0], np.array([s.back_foot_start, s.front_foot_start]))
+    C.equal("start_feet_on_deck", above[:, 0])
+    moving = [0, 3]
+    for i in range(NQ):
+        if i not in moving:
+            V.fix("dq", i, 0, 0.0)
+    if s.rolling:
+        C.equal("start_speed", dq[moving, 0] - ca.repmat(start_speed, 2, 1))
+    else:
+        V.fix("dq", moving, 0, 0.0)
+        V.fix("start_speed", 0, 0, 0.0)
+    # tail pop
+    if s.pop_node is not None:
+        C.equal("tail_strike", gap[2, s.pop_node])
+    # ollie height
+    if s.min_wheel_height is not None:
+        C.at_least("wheel_height", gap[:2, s.peak_node], s.min_wheel_height)
+    # end: both wheels down, feet over the trucks, rider upright and still
+    C.equal("end_wheels_down", gap[:2, last])
+    C.equal("end_feet_over_trucks", along[:, last],
+            np.array([-s.feet_final, s.feet_final]))
+    C.equal("end_feet_on_deck", above[:, last])
+    for i in range(NQ):
+        if i not in moving:
+            V.fix("dq", i, last, 0.0)
+    if s.rolling:
+        C.equal("end_common_speed", dq[0, last] - dq[3, last])
+    else:
+        V.fix("dq", moving, last, 0.0)
+    tol = np.deg2rad(s.final_upright_tolerance_deg)
+    C.add("end_upright", q[5, last] + q[6, last] - np.pi / 2, -tol, tol)
+    if s.final_back_wheel_x_min is not None:
+        back_wheel_x = q[0, last] - p.wheelbase / 2 * ca.cos(q[2, last]) \
+            + p.ground_clearance * ca.sin(q[2, last])
+        C.at_least("end_distance", back_wheel_x, s.final_back_wheel_x_min)

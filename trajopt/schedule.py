@@ -1,0 +1,60 @@
+"""Contact schedule for the relaxed first stage of a cold-start solve.
+
+The full problem leaves every contact unscheduled (complementarity). From a
+cold start, IPOPT finds it far more reliably when it first solves a smooth,
+*mode-scheduled* relaxation: the wheels and feet are in contact exactly where
+the kinematic sketch (:mod:`trajopt.guess`) says, friction may take any value
+inside its cone, and the hard stops are unused. The relaxed solution is
+dynamically consistent, so it is a good warm start for the unscheduled
+problem, which then chooses its own contact sequence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ollie_env import kinematics as kin
+from ollie_env.model import SkaterParams
+
+from .problem import ground_heights
+from .settings import ProblemSettings
+
+CONTACT_GAP = 1e-3  # m: a sketch point this close to its surface is in contact
+BACK_FOOT_OFF = (2, 3)  # nodes before and after the pop without back-foot force
+
+
+@dataclass(frozen=True)
+class ContactSchedule:
+    """Which contacts carry force at each node, and the side of the step edge.
+
+    ``wheels`` (2, N) and ``feet`` (2, N): True where the force at node n may
+    act, i.e. where the gap at node n+1 is closed. ``ahead`` (4, N): True where
+    the ground point (wheels, tail, nose) is past the step edge.
+    """
+
+    wheels: np.ndarray
+    feet: np.ndarray
+    ahead: np.ndarray
+
+
+def schedule_from_guess(p: SkaterParams, s: ProblemSettings,
+                        guess: dict[str, np.ndarray]) -> ContactSchedule:
+    """Read a contact schedule off a guess's kinematics."""
+    q = guess["q"].T
+    k = kin.evaluate(p, q)
+    points = k["ground"]  # (N, 4, 2)
+    h_before, h_after = ground_heights(s)
+    ahead = points[:, :, 0] > s.step_edge_x if s.has_step else np.zeros(points.shape[:2], bool)
+    ground = np.where(ahead, h_after, h_before)
+    gap = points[:, :, 1] - ground
+    wheel_down = gap[:, :2] < CONTACT_GAP
+    # force at node n pairs with the gap at node n+1
+    wheels = np.vstack([wheel_down[1:], wheel_down[-1:]]).T
+    feet = np.ones((2, s.nodes), dtype=bool)
+    if s.pop_node is not None:
+        # the back foot leaves the tail just before it strikes the ground
+        lo, hi = max(0, s.pop_node - BACK_FOOT_OFF[0]), min(s.nodes, s.pop_node + BACK_FOOT_OFF[1])
+        feet[0, lo:hi] = False
+    return ContactSchedule(wheels=wheels, feet=feet, ahead=ahead.T)

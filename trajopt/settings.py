@@ -1,0 +1,231 @@
+"""Problem settings: every number of the transcription and of each manoeuvre.
+
+A manoeuvre is data: :data:`MANOEUVRE_DEFAULTS` lists what differs from the
+base :class:`ProblemSettings` for SO, RO, OD and OU. Users change any value
+with ``--set key=value`` or a TOML/YAML config file; model parameters
+(:class:`ollie_env.model.SkaterParams`) are set the same way, through the same
+key namespace, so ``--set step_height=0.25 --set rider_mass=60`` works.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+from ollie_env.model import SkaterParams
+
+MANOEUVRES = ("SO", "RO", "OD", "OU")
+IMPACT_MAPS = ("consistent", "paper")
+
+
+@dataclass(frozen=True)
+class ProblemSettings:
+    """Transcription and task settings (SI units; node indices start at 0)."""
+
+    manoeuvre: str = "SO"
+    nodes: int = 60
+    master_step: float = 0.01  # s
+    step_factor_min: float = 0.8
+    step_factor_max: float = 1.2
+    alpha: float = 1000.0  # weight of the complementarity penalty J_P
+    ground_penalty_gain: float = 100.0  # extra weight on wheel-ground products
+    impact: str = "consistent"  # tail impact map: "consistent" or "paper"
+    pop_node: int | None = 20  # tail strikes between this node and the next
+    peak_node: int | None = 33  # node where both wheels must clear min_wheel_height
+    min_wheel_height: float | None = 0.5  # m above the ground beneath each wheel
+    step_height: float = 0.0  # m; 0 means flat ground
+    step_down: bool = True  # True: high ground before the edge (ollie down)
+    step_edge_x: float = 1.2  # m
+    start_back_wheel_x: float = 0.0  # m
+    initial_speed_max: float = 0.0  # m/s; 0: start at rest
+    final_back_wheel_x_min: float | None = None  # m
+    back_foot_start: float = -0.33  # m along the deck, at the first node
+    front_foot_start: float = 0.05  # m along the deck
+    feet_final: float = 0.225  # m, |along-deck| position of both feet at the end
+    final_upright_tolerance_deg: float = 15.0  # torso from vertical at the end
+    speed_max: float = 8.0  # m/s, bound on linear velocities
+    spin_max: float = 40.0  # rad/s, bound on angular velocities
+    contact_force_max_bw: float = 10.0  # bound on every contact force, BW
+
+    def __post_init__(self) -> None:
+        if self.manoeuvre not in MANOEUVRES:
+            raise ValueError(f"manoeuvre must be one of {MANOEUVRES}, got {self.manoeuvre!r}")
+        if self.impact not in IMPACT_MAPS:
+            raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
+        if self.nodes < 10:
+            raise ValueError(f"nodes must be at least 10, got {self.nodes}")
+        for name in ("master_step", "step_factor_min", "speed_max", "spin_max",
+                     "contact_force_max_bw", "feet_final"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if not self.step_factor_min <= self.step_factor_max:
+            raise ValueError("step_factor_min must not exceed step_factor_max")
+        for name in ("alpha", "ground_penalty_gain", "step_height", "initial_speed_max"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")
+        for name in ("pop_node", "peak_node"):
+            node = getattr(self, name)
+            if node is not None and not 1 <= node <= self.nodes - 3:
+                raise ValueError(f"{name} must lie in [1, {self.nodes - 3}], got {node}")
+        if self.min_wheel_height is not None and self.peak_node is None:
+            raise ValueError("min_wheel_height needs a peak_node")
+        if not -0.4 <= self.back_foot_start <= 0.0:
+            raise ValueError("back_foot_start must lie on the rear half of the deck [-0.4, 0]")
+        if not 0.0 <= self.front_foot_start <= 0.4:
+            raise ValueError("front_foot_start must lie on the front half of the deck [0, 0.4]")
+
+    @property
+    def has_step(self) -> bool:
+        return self.step_height > 0
+
+    @property
+    def rolling(self) -> bool:
+        return self.initial_speed_max > 0
+
+    def replace(self, **changes: Any) -> "ProblemSettings":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+#: What each manoeuvre changes from the base settings (the authors' set-up).
+MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "SO": {},
+    "RO": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
+           "ground_penalty_gain": 10.0},
+    "OD": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
+           "ground_penalty_gain": 10.0, "step_height": 0.36, "step_down": True,
+           "pop_node": None, "peak_node": None, "min_wheel_height": None},
+    "OU": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
+           "ground_penalty_gain": 10.0, "step_height": 0.1, "step_down": False},
+}
+
+
+def _parse_value(key: str, text: Any, kind: Any) -> Any:
+    """Convert a ``--set`` string to the field's type, with a message naming the key."""
+    if not isinstance(text, str):
+        return text
+    raw = text.strip()
+    optional = "None" in str(kind)
+    if optional and raw.lower() in ("none", "null", "off"):
+        return None
+    try:
+        if "bool" in str(kind):
+            if raw.lower() in ("1", "true", "yes", "on"):
+                return True
+            if raw.lower() in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(raw)
+        if "int" in str(kind):
+            return int(raw)
+        if "float" in str(kind):
+            value = float(raw)
+            if not math.isfinite(value):
+                raise ValueError(raw)
+            return value
+        return raw
+    except ValueError:
+        raise ValueError(f"{key}: cannot read {text!r} as {kind}") from None
+
+
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """Read overrides from a TOML (``.toml``) or YAML (``.yaml``/``.yml``) file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file not found: {path}")
+    if path.suffix == ".toml":
+        import tomllib
+
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    elif path.suffix in (".yaml", ".yml"):
+        import yaml
+
+        data = yaml.safe_load(path.read_text()) or {}
+    else:
+        raise ValueError(f"config file must be .toml, .yaml or .yml, got {path.name}")
+    if not isinstance(data, dict):
+        raise ValueError(f"config file {path} must hold a table of key = value")
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):  # allow [model] / [problem] sections
+            flat.update(value)
+        else:
+            flat[key] = value
+    return flat
+
+
+def build_settings(manoeuvre: str, overrides: Mapping[str, Any] | None = None
+                   ) -> tuple[SkaterParams, ProblemSettings]:
+    """Model parameters and problem settings for a manoeuvre plus user overrides.
+
+    ``rider_mass`` is accepted as a key: it scales every rider link's mass so
+    the total becomes that value. Unknown keys and invalid values raise
+    ``ValueError``/``KeyError`` naming the key.
+    """
+    manoeuvre = manoeuvre.upper()
+    if manoeuvre not in MANOEUVRES:
+        raise ValueError(f"unknown manoeuvre {manoeuvre!r}; choose one of {', '.join(MANOEUVRES)}")
+    overrides = dict(overrides or {})
+    model_types = {f.name: f.type for f in fields(SkaterParams)}
+    problem_types = {f.name: f.type for f in fields(ProblemSettings)}
+    model_kw: dict[str, Any] = {}
+    problem_kw: dict[str, Any] = dict(MANOEUVRE_DEFAULTS[manoeuvre])
+    problem_kw["manoeuvre"] = manoeuvre
+    rider_mass = None
+    for key, value in overrides.items():
+        if key == "rider_mass":
+            rider_mass = _parse_value(key, value, "float")
+        elif key in model_types:
+            model_kw[key] = _parse_value(key, value, "float")
+        elif key in problem_types and key != "manoeuvre":
+            problem_kw[key] = _parse_value(key, value, problem_types[key])
+        else:
+            known = sorted(set(model_types) | set(problem_types) | {"rider_mass"})
+            raise KeyError(f"unknown setting {key!r}; known settings: {', '.join(known)}")
+    try:
+        params = SkaterParams(**model_kw)
+        if rider_mass is not None:
+            if rider_mass <= 0:
+                raise ValueError(f"rider_mass must be positive, got {rider_mass}")
+            params = scale_rider_mass(params, rider_mass)
+        settings = ProblemSettings(**problem_kw)
+    except TypeError as exc:
+        raise ValueError(str(exc)) from None
+    check_course(params, settings)
+    return params, settings
+
+
+def scale_rider_mass(params: SkaterParams, rider_mass: float) -> SkaterParams:
+    """Scale every rider link's mass so the rider weighs ``rider_mass`` [kg]."""
+    k = rider_mass / params.rider_mass
+    return params.replace(
+        torso_mass=params.torso_mass * k,
+        pelvis_mass=params.pelvis_mass * k,
+        upper_leg_mass=params.upper_leg_mass * k,
+        lower_leg_mass=params.lower_leg_mass * k,
+    )
+
+
+def check_course(params: SkaterParams, s: ProblemSettings) -> None:
+    """Reject geometry that cannot make sense (step edge outside the course, ...)."""
+    half = params.deck_length / 2
+    start_centre = s.start_back_wheel_x + params.wheelbase / 2
+    if s.has_step:
+        if s.final_back_wheel_x_min is None:
+            raise ValueError("a step needs final_back_wheel_x_min (the board must cross the edge)")
+        nose_start = start_centre + half
+        tail_end = s.final_back_wheel_x_min + params.wheelbase / 2 - half
+        if not nose_start < s.step_edge_x < tail_end:
+            raise ValueError(
+                f"step_edge_x = {s.step_edge_x} m lies outside the course: it must be past "
+                f"the nose at the start ({nose_start:.3f} m) and before the tail at the "
+                f"end ({tail_end:.3f} m)"
+            )
+    if s.final_back_wheel_x_min is not None and s.initial_speed_max == 0:
+        if s.final_back_wheel_x_min > s.start_back_wheel_x + 0.5:
+            raise ValueError("final_back_wheel_x_min needs initial_speed_max > 0 (a rolling start)")

@@ -1,0 +1,281 @@
+"""Solve an ollie NLP with IPOPT (MUMPS): staged from a cold start.
+
+Stage 1 solves with a weak complementarity penalty (a relaxed problem whose
+solution is smooth and easy to reach from the sketch); stage 2 warm-starts
+from it with the full penalty ``alpha``. Both stages share one compiled
+solver: the penalty weight is an NLP parameter.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from ollie_env.model import SkaterParams
+
+from .guess import initial_guess
+from .problem import OllieProblem, transcribe
+from .schedule import schedule_from_guess
+from .settings import ProblemSettings
+
+COMPLEMENTARITY_TOL = 1e-6
+WARM_MU_INIT = 1e-6
+WARM_INIT = "yes"
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One IPOPT run: ``scheduled`` solves the mode-scheduled relaxation."""
+
+    scheduled: bool
+    max_iter: int
+    tol: float
+    friction_smoothing: float = 0.05  # m/s, slip scale of the smooth friction law
+    penalty_scale: float = 1.0  # multiplies alpha
+    skip_if_solved: bool = False  # skip when J_P is already below tolerance
+
+
+DEFAULT_STAGES = (
+    Stage(True, 300, 1e-4, friction_smoothing=0.5),
+    Stage(True, 300, 1e-4, friction_smoothing=0.15),
+    Stage(True, 600, 1e-6, friction_smoothing=0.05),
+    Stage(False, 2000, 1e-8),
+    Stage(False, 500, 1e-8, penalty_scale=10.0, skip_if_solved=True),
+    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
+)
+#: From an earlier solution: straight to the unscheduled problem.
+WARM_STAGES = (
+    Stage(False, 2000, 1e-8),
+    Stage(False, 500, 1e-8, penalty_scale=10.0, skip_if_solved=True),
+)
+
+
+@dataclass
+class SolveResult:
+    """Outcome of a solve: the variables by block and the solver's statistics."""
+
+    problem: OllieProblem
+    values: dict[str, np.ndarray]
+    success: bool
+    status: str
+    iterations: int
+    wall_time: float
+    objective: dict[str, float]
+    max_complementarity: float
+    max_violation: float
+    worst_violations: list[tuple[str, int, int, float]]
+    timing: dict[str, float] = field(default_factory=dict)
+    stage_log: list[dict] = field(default_factory=list)
+    extras: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        """IPOPT converged and the complementarity penalty is negligible."""
+        return self.success and self.objective["J_P"] < COMPLEMENTARITY_TOL
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback: prints iteration, objective, violation and J_P."""
+
+    def __init__(self, name: str, nx: int, ng: int, np_: int, jp: ca.Function,
+                 lbg: np.ndarray, ubg: np.ndarray, printer: Callable[[str], None],
+                 every: int):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.jp, self.lbg, self.ubg = jp, lbg, ubg
+        self.printer, self.every = printer, every
+        self.iteration = 0
+        self.label = ""
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        if name == "lam_p":
+            return ca.Sparsity.dense(self.np_)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        if self.iteration % self.every == 0:
+            d = dict(zip(ca.nlpsol_out(), arg))
+            g = np.asarray(d["g"]).ravel()
+            viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
+            jp = float(self.jp(d["x"]))
+            self.printer(f"  {self.label} iter {self.iteration:5d}  objective "
+                         f"{float(d['f']):12.5e}  max violation {viol:9.2e}  J_P {jp:9.2e}")
+        self.iteration += 1
+        return [0]
+
+
+def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
+    opts = {
+        "ipopt.max_iter": stage.max_iter,
+        "ipopt.tol": stage.tol,
+        "ipopt.constr_viol_tol": 1e-6,
+        "ipopt.compl_inf_tol": stage.tol,
+        "ipopt.acceptable_tol": 1e-6,
+        "ipopt.acceptable_compl_inf_tol": 1e-9,
+        "ipopt.acceptable_constr_viol_tol": 1e-7,
+        "ipopt.print_level": 0,
+        "ipopt.linear_solver": "mumps",
+        "ipopt.mu_strategy": "monotone",
+        "ipopt.bound_relax_factor": 0.0,
+        "print_time": False,
+    }
+    if warm and (same or not stage.scheduled):
+        opts.update({
+            "ipopt.warm_start_init_point": WARM_INIT,
+            "ipopt.mu_init": WARM_MU_INIT if not stage.scheduled else 1e-4,
+            "ipopt.warm_start_bound_push": 1e-8,
+            "ipopt.warm_start_mult_bound_push": 1e-8,
+            "ipopt.bound_push": 1e-8,
+            "ipopt.bound_frac": 1e-8,
+        })
+    return opts
+
+
+@dataclass
+class _Compiled:
+    """An NLP ready for IPOPT: symbolic parts and bounds."""
+
+    prob: OllieProblem
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    jp: ca.Function
+
+
+def _compile(prob: OllieProblem) -> _Compiled:
+    V, C = prob.variables, prob.constraints
+    x = V.vector()
+    parts = prob.objective_parts
+    f = parts["J_F"] + parts["J_tau"] + parts["penalty"]
+    nlp = {"x": x, "f": f, "g": C.vector(), "p": ca.vertcat(*prob.parameters.values())}
+    jp = ca.Function("J_P", [x], [parts["J_P"]])
+    return _Compiled(prob, nlp, V.lower(), V.upper(), C.lower(), C.upper(), jp)
+
+
+def _resplit(prob: OllieProblem, x: np.ndarray) -> np.ndarray:
+    """Re-split signed quantities into disjoint positive and negative parts."""
+    values = prob.variables.unpack(x)
+    for pos, neg in (("friction_pos", "friction_neg"), ("slip_pos", "slip_neg")):
+        signed = values[pos] - values[neg]
+        values[pos], values[neg] = np.maximum(signed, 0), np.maximum(-signed, 0)
+    return prob.variables.pack(values)
+
+
+def solve(params: SkaterParams, settings: ProblemSettings,
+          guess: dict[str, np.ndarray] | None = None,
+          stages: tuple[Stage, ...] = DEFAULT_STAGES,
+          printer: Callable[[str], None] | None = print,
+          progress_every: int = 50) -> SolveResult:
+    """Transcribe and solve. ``guess`` defaults to the deterministic sketch.
+
+    With the default stages, a cold start first solves the mode-scheduled
+    relaxation (contacts read off the guess), then the unscheduled problem
+    from there. A warm start (a guess from an earlier solution) may pass
+    ``stages=(Stage(False, ...),)`` to skip the relaxation.
+    """
+    start = time.perf_counter()
+    guess = guess if guess is not None else initial_guess(params, settings)
+    full = _compile(transcribe(params, settings))
+    x0 = full.prob.variables.pack(guess)
+    timing: dict[str, float] = {"build": time.perf_counter() - start}
+    if printer:
+        printer(f"{settings.manoeuvre}: {full.prob.variables.size} variables, "
+                f"{full.prob.constraints.size} constraints")
+    lam_x = lam_g = None
+    stage_log = []
+    iterations = 0
+    stats: dict = {}
+    scheduled_nlp = previous = None
+    for i, stage in enumerate(stages):
+        if stage.skip_if_solved and i > 0 and full.jp(x0) < COMPLEMENTARITY_TOL:
+            continue
+        if stage.scheduled:
+            if scheduled_nlp is None:
+                schedule = schedule_from_guess(params, settings, full.prob.variables.unpack(x0))
+                scheduled_nlp = _compile(transcribe(params, settings, schedule))
+            compiled = scheduled_nlp
+        else:
+            compiled = full
+        opts = {"expand": True}
+        opts.update(_ipopt_options(stage, warm=previous is not None, same=compiled is previous))
+        label = f"stage {i + 1} ({'scheduled' if stage.scheduled else 'unscheduled'})"
+        if printer is not None:
+            callback = _Progress("progress", x0.size, compiled.lbg.size, 0, full.jp,
+                                 compiled.lbg, compiled.ubg, printer, progress_every)
+            callback.label = label
+            opts["iteration_callback"] = callback
+        solver = ca.nlpsol("ollie", "ipopt", compiled.nlp, opts)
+        kwargs = {"x0": np.clip(x0, compiled.lbx, compiled.ubx), "lbx": compiled.lbx,
+                  "ubx": compiled.ubx, "lbg": compiled.lbg, "ubg": compiled.ubg,
+                  "p": [stage.penalty_scale, stage.friction_smoothing]}
+        if lam_x is not None and compiled is previous:
+            kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
+        t0 = time.perf_counter()
+        sol = solver(**kwargs)
+        stats = solver.stats()
+        x0 = np.asarray(sol["x"]).ravel()
+        if stage.scheduled:
+            x0 = _resplit(full.prob, x0)  # harmless between scheduled stages
+        lam_x, lam_g = sol["lam_x"], sol["lam_g"]
+        previous = compiled
+        iterations += stats["iter_count"]
+        for key, value in stats.items():
+            if key.startswith("t_wall_"):
+                timing[key] = timing.get(key, 0.0) + value
+        jp = float(full.jp(x0))
+        stage_log.append({"stage": label, "status": stats["return_status"],
+                          "iterations": stats["iter_count"], "J_P": jp,
+                          "wall_time": time.perf_counter() - t0})
+        if printer:
+            printer(f"  {label}: {stats['return_status']} after {stats['iter_count']} "
+                    f"iterations ({time.perf_counter() - t0:.1f} s), J_P = {jp:.2e}")
+    prob = full.prob
+    V, C = prob.variables, prob.constraints
+    x = full.nlp["x"]
+    values = V.unpack(x0)
+    parts = prob.objective_parts
+    parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
+    jf, jt, jp = (float(v) for v in parts_fun(x0))
+    gval = np.asarray(ca.Function("g", [x], [full.nlp["g"]])(x0)).ravel()
+    viol = np.maximum(full.lbg - gval, 0) + np.maximum(gval - full.ubg, 0)
+    products = ca.Function("products", [x], [ca.vertcat(*[ca.vec(e) for e in
+                                                           prob.products.values()])])
+    max_comp = float(np.max(np.abs(np.asarray(products(x0)))))
+    extras = {name: float(ca.Function(name, [x], [expr])(x0)) for name, expr in
+              prob.extra_outputs.items() if expr.numel() == 1}
+    success = bool(stats.get("success", False))
+    return SolveResult(
+        problem=prob, values=values, success=success, status=stats.get("return_status", "?"),
+        iterations=iterations, wall_time=time.perf_counter() - start,
+        objective={"J_F": jf, "J_tau": jt, "J_P": jp,
+                   "total": jf + jt + settings.alpha * jp},
+        max_complementarity=max_comp, max_violation=float(viol.max(initial=0.0)),
+        worst_violations=C.violations(gval), timing=timing, stage_log=stage_log,
+        extras=extras,
+    )
