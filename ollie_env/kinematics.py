@@ -166,13 +166,25 @@ def numeric_kinematics(p: SkaterParams) -> ca.Function:
             centre_of_mass(q, p),
         ],
         ["q", "dq", "ddq"],
-        ["pos", "ang", "vel", "omega", "acc", "alpha", "ground", "feet", "feet_deck",
-         "feet_deck_vel", "com"],
+        [
+            "pos",
+            "ang",
+            "vel",
+            "omega",
+            "acc",
+            "alpha",
+            "ground",
+            "feet",
+            "feet_deck",
+            "feet_deck_vel",
+            "com",
+        ],
     )
 
 
-def evaluate(p: SkaterParams, q: np.ndarray, dq: np.ndarray | None = None,
-             ddq: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def evaluate(
+    p: SkaterParams, q: np.ndarray, dq: np.ndarray | None = None, ddq: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     """Numeric kinematics for a trajectory ``q`` of shape (N, NQ) (or one node).
 
     Returns arrays with the node axis first, e.g. ``pos`` (N, B, 2).

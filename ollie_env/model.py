@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any
 
 #: Generalised coordinates (paper eq. 1). Board pose, pelvis pose, torso angle
 #: relative to the pelvis line, back hip angle, back leg extension, front hip
@@ -186,7 +187,7 @@ class SkaterParams:
         return [m * length**2 / 12.0 for m, length in zip(self.body_masses(), self.body_lengths())]
 
     # --- construction helpers ---
-    def replace(self, **changes: Any) -> "SkaterParams":
+    def replace(self, **changes: Any) -> SkaterParams:
         """A copy with some fields changed (validated like a new instance)."""
         return dataclasses.replace(self, **changes)
 
@@ -194,7 +195,7 @@ class SkaterParams:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> "SkaterParams":
+    def from_dict(cls, values: Mapping[str, Any]) -> SkaterParams:
         """Build from a mapping; unknown keys are an error naming the key."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)

@@ -115,7 +115,7 @@ class ReferenceMotion:
 
     # --- I/O ---
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "ReferenceMotion":
+    def load(cls, path: str | os.PathLike) -> ReferenceMotion:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"reference file not found: {path}")
@@ -164,8 +164,10 @@ def validate(arrays: dict[str, np.ndarray], meta: dict[str, Any], source: str = 
     if meta.get("format") != FORMAT_NAME or version is None:
         raise ReferenceError(f"{where}meta does not name the {FORMAT_NAME!r} format")
     if version != FORMAT_VERSION:
-        raise ReferenceError(f"{where}unknown format version {version!r}; this toolkit reads "
-                             f"version {FORMAT_VERSION}")
+        raise ReferenceError(
+            f"{where}unknown format version {version!r}; this toolkit reads "
+            f"version {FORMAT_VERSION}"
+        )
     sizes: dict[str, int] = {}
     for name, dims in SCHEMA.items():
         if name == "meta":
@@ -174,18 +176,24 @@ def validate(arrays: dict[str, np.ndarray], meta: dict[str, Any], source: str = 
             raise ReferenceError(f"{where}missing array {name!r}")
         arr = arrays[name]
         if arr.ndim != len(dims):
-            raise ReferenceError(f"{where}array {name!r} has {arr.ndim} dimensions, expected "
-                                 f"{len(dims)} ({', '.join(map(str, dims))})")
+            raise ReferenceError(
+                f"{where}array {name!r} has {arr.ndim} dimensions, expected "
+                f"{len(dims)} ({', '.join(map(str, dims))})"
+            )
         for axis, dim in enumerate(dims):
             if isinstance(dim, int):
                 if arr.shape[axis] != dim:
-                    raise ReferenceError(f"{where}array {name!r} axis {axis} has size "
-                                         f"{arr.shape[axis]}, expected {dim}")
+                    raise ReferenceError(
+                        f"{where}array {name!r} axis {axis} has size "
+                        f"{arr.shape[axis]}, expected {dim}"
+                    )
                 continue
             expected = sizes.setdefault(dim, arr.shape[axis])
             if arr.shape[axis] != expected:
-                raise ReferenceError(f"{where}array {name!r} has shape {arr.shape}; its axis "
-                                     f"{axis} ({dim}) should be {expected}")
+                raise ReferenceError(
+                    f"{where}array {name!r} has shape {arr.shape}; its axis "
+                    f"{axis} ({dim}) should be {expected}"
+                )
         if name in STRING_ARRAYS:
             if arr.dtype.kind != "U":
                 raise ReferenceError(f"{where}array {name!r} must hold strings")
@@ -215,6 +223,8 @@ def shipped_reference_path(manoeuvre: str) -> Path:
     if name not in ("SO", "RO", "OD", "OU"):
         raise ValueError(f"unknown manoeuvre {manoeuvre!r}; choose SO, RO, OD or OU")
     if not path.is_file():
-        raise FileNotFoundError(f"shipped reference {path} is missing; regenerate it with "
-                                f"`python -m trajopt solve {name} --out {path}`")
+        raise FileNotFoundError(
+            f"shipped reference {path} is missing; regenerate it with "
+            f"`python -m trajopt solve {name} --out {path}`"
+        )
     return path

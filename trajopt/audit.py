@@ -114,8 +114,9 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     return AuditResult(errors)
 
 
-def _impact_after(p: SkaterParams, q: np.ndarray, dq: np.ndarray, before: np.ndarray,
-                  impact: str) -> np.ndarray:
+def _impact_after(
+    p: SkaterParams, q: np.ndarray, dq: np.ndarray, before: np.ndarray, impact: str
+) -> np.ndarray:
     """Velocity after the tail impact predicted by the model's impact map."""
     half = p.deck_length / 2
     jac = np.array([[0.0, 1.0, -half * np.cos(q[2])]])  # d(tail y)/d(board q)

@@ -7,8 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ollie_env import metrics
 from ollie_env.reference import ReferenceError, ReferenceMotion
 
@@ -26,18 +24,26 @@ def _parse_sets(items: list[str]) -> dict[str, str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m trajopt",
-                                     description="Trajectory optimisation of the ollie.")
+    parser = argparse.ArgumentParser(
+        prog="python -m trajopt", description="Trajectory optimisation of the ollie."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     solve = sub.add_parser("solve", help="solve a manoeuvre and write its reference")
     solve.add_argument("manoeuvre", type=str.upper, choices=MANOEUVRES)
     solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
     solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
-    solve.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                       help="override a model or problem setting (repeatable)")
+    solve.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a model or problem setting (repeatable)",
+    )
     solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
-    solve.add_argument("--impact", choices=("consistent", "paper"),
-                       help="tail impact map (default: consistent)")
+    solve.add_argument(
+        "--impact", choices=("consistent", "paper"), help="tail impact map (default: consistent)"
+    )
     solve.add_argument("--warm-start", type=Path, help="reference file to start from")
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
     solve.add_argument("--figures", type=Path, help="also write figures to this folder")
@@ -117,13 +123,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
     solved = result.solved and all(f.holds for f in facts)
     ref.meta["solver"]["facts"] = {f.name: f.holds for f in facts}
     ref.meta["solver"]["solved"] = solved
-    print(f"\n{settings.manoeuvre}: {'SOLVED' if solved else 'NOT SOLVED'}  "
-          f"({result.status}, {result.iterations} iterations, {result.wall_time:.1f} s)")
-    print(f"  J_F = {result.objective['J_F']:.4f}  J_tau = {result.objective['J_tau']:.4f}  "
-          f"J_P = {result.objective['J_P']:.2e}  max |complementarity| = "
-          f"{result.max_complementarity:.2e}")
-    print(f"  peak wheel height {metrics.peak_wheel_height(ref):.3f} m, "
-          f"airtime {metrics.airtime(ref):.3f} s")
+    print(
+        f"\n{settings.manoeuvre}: {'SOLVED' if solved else 'NOT SOLVED'}  "
+        f"({result.status}, {result.iterations} iterations, {result.wall_time:.1f} s)"
+    )
+    print(
+        f"  J_F = {result.objective['J_F']:.4f}  J_tau = {result.objective['J_tau']:.4f}  "
+        f"J_P = {result.objective['J_P']:.2e}  max |complementarity| = "
+        f"{result.max_complementarity:.2e}"
+    )
+    print(
+        f"  peak wheel height {metrics.peak_wheel_height(ref):.3f} m, "
+        f"airtime {metrics.airtime(ref):.3f} s"
+    )
     for fact in facts:
         print(f"  [{'x' if fact.holds else ' '}] {fact.name}: {fact.detail}")
     if not solved:

@@ -30,8 +30,9 @@ def ground_under(s: ProblemSettings, x: np.ndarray, solved: np.ndarray | None) -
     return np.where(x < s.step_edge_x, before, after)
 
 
-def reference_from_values(p: SkaterParams, s: ProblemSettings, values: dict[str, np.ndarray],
-                          stats: dict) -> ReferenceMotion:
+def reference_from_values(
+    p: SkaterParams, s: ProblemSettings, values: dict[str, np.ndarray], stats: dict
+) -> ReferenceMotion:
     """Build the reference arrays from the NLP's variable blocks (BW-scaled forces)."""
     bw = p.body_weight
     q, dq = values["q"].T, values["dq"].T
@@ -48,12 +49,18 @@ def reference_from_values(p: SkaterParams, s: ProblemSettings, values: dict[str,
     normals[:, :4] = [0.0, 1.0]
     normals[:, 4:] = n_s[:, None, :]
     solved_ground = values.get("ground_height")
-    ground = ground_under(s, k["ground"][:, :, 0], None if solved_ground is None
-                          else solved_ground.T)
+    ground = ground_under(
+        s, k["ground"][:, :, 0], None if solved_ground is None else solved_ground.T
+    )
     gap = np.concatenate([k["ground"][:, :, 1] - ground, k["feet_deck"][:, :, 1]], axis=1)
     # slip: velocity along the tangent (normal rotated by -90 deg)
-    vel_ground = np.stack([k["vel"][:, 0, :] + _spin_velocity(dq[:, 2], k["ground"][:, j] - q[:, :2])
-                           for j in range(4)], axis=1)
+    vel_ground = np.stack(
+        [
+            k["vel"][:, 0, :] + _spin_velocity(dq[:, 2], k["ground"][:, j] - q[:, :2])
+            for j in range(4)
+        ],
+        axis=1,
+    )
     slip = np.concatenate([vel_ground[:, :, 0], k["feet_deck_vel"][:, :, 0]], axis=1)
 
     force = np.zeros((n, len(CONTACT_NAMES), 2))

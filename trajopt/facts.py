@@ -36,53 +36,81 @@ def check_facts(ref: ReferenceMotion, s: ProblemSettings) -> list[Fact]:
     moving = [0, 3]
     still = [i for i in range(dq.shape[1]) if i not in moving]
     if s.rolling:
-        add("starts rolling with the rider still on the board",
+        add(
+            "starts rolling with the rider still on the board",
             np.abs(dq[0, still]).max() < VELOCITY_TOL and abs(dq[0, 0] - dq[0, 3]) < VELOCITY_TOL,
-            f"initial speed {dq[0, 0]:.2f} m/s")
+            f"initial speed {dq[0, 0]:.2f} m/s",
+        )
     else:
-        add("starts at rest", np.abs(dq[0]).max() < VELOCITY_TOL,
-            f"max |dq(0)| = {np.abs(dq[0]).max():.2e}")
+        add(
+            "starts at rest",
+            np.abs(dq[0]).max() < VELOCITY_TOL,
+            f"max |dq(0)| = {np.abs(dq[0]).max():.2e}",
+        )
     if s.pop_node is not None:
         tail = ref["contact_gap"][:, ref.contact("tail")]
         k = s.pop_node
-        add("tail pops at the scheduled node",
-            abs(tail[k]) < GAP_TOL and ref["impact_nodes"].tolist() == [k]
+        add(
+            "tail pops at the scheduled node",
+            abs(tail[k]) < GAP_TOL
+            and ref["impact_nodes"].tolist() == [k]
             and ref["contact_force"][k, ref.contact("tail"), 1] > 0,
-            f"tail gap at node {k}: {tail[k]:.1e} m")
+            f"tail gap at node {k}: {tail[k]:.1e} m",
+        )
     if s.min_wheel_height is not None:
         peak = metrics.peak_wheel_height(ref)
-        add(f"both wheels reach {s.min_wheel_height} m", peak >= s.min_wheel_height - GAP_TOL,
-            f"lowest wheel peaks at {peak:.3f} m")
+        add(
+            f"both wheels reach {s.min_wheel_height} m",
+            peak >= s.min_wheel_height - GAP_TOL,
+            f"lowest wheel peaks at {peak:.3f} m",
+        )
     air = metrics.airborne_mask(ref)
     add("board airborne", air.any(), f"airtime {metrics.airtime(ref):.3f} s")
-    add("lands on both wheels", np.abs(gaps[last]).max() < GAP_TOL,
-        f"final wheel gaps {gaps[last].round(4).tolist()} m")
+    add(
+        "lands on both wheels",
+        np.abs(gaps[last]).max() < GAP_TOL,
+        f"final wheel gaps {gaps[last].round(4).tolist()} m",
+    )
     along = _feet_along(ref)
     foot_gaps = ref["contact_gap"][last, [ref.contact("back_foot"), ref.contact("front_foot")]]
-    add("feet settle over the trucks",
-        abs(along[0] + s.feet_final) < POSITION_TOL and abs(along[1] - s.feet_final)
-        < POSITION_TOL and np.abs(foot_gaps).max() < GAP_TOL,
-        f"feet at {along.round(3).tolist()} m along the deck")
+    add(
+        "feet settle over the trucks",
+        abs(along[0] + s.feet_final) < POSITION_TOL
+        and abs(along[1] - s.feet_final) < POSITION_TOL
+        and np.abs(foot_gaps).max() < GAP_TOL,
+        f"feet at {along.round(3).tolist()} m along the deck",
+    )
     torso = ref["body_angle"][last, ref.body("torso")]
     tilt = np.degrees(abs(torso - np.pi / 2))
-    end_still = np.abs(dq[last, still]).max() < VELOCITY_TOL and \
-        abs(dq[last, 0] - dq[last, 3]) < VELOCITY_TOL
-    add("rider ends upright and still",
+    end_still = (
+        np.abs(dq[last, still]).max() < VELOCITY_TOL
+        and abs(dq[last, 0] - dq[last, 3]) < VELOCITY_TOL
+    )
+    add(
+        "rider ends upright and still",
         tilt <= s.final_upright_tolerance_deg + 1e-6 and end_still,
-        f"torso {tilt:.1f} deg from vertical")
+        f"torso {tilt:.1f} deg from vertical",
+    )
     wheel_x = ref["contact_point"][:, ref.contact("back_wheel"), 0]
     if s.final_back_wheel_x_min is not None:
-        add(f"back wheel ends past x = {s.final_back_wheel_x_min} m",
-            wheel_x[last] >= s.final_back_wheel_x_min - 1e-6, f"x = {wheel_x[last]:.3f} m")
+        add(
+            f"back wheel ends past x = {s.final_back_wheel_x_min} m",
+            wheel_x[last] >= s.final_back_wheel_x_min - 1e-6,
+            f"x = {wheel_x[last]:.3f} m",
+        )
     if s.has_step:
-        x = ref["contact_point"][:, : 2, 0]
-        add("starts " + ("on top of the step" if s.step_down else "below the step"),
+        x = ref["contact_point"][:, :2, 0]
+        add(
+            "starts " + ("on top of the step" if s.step_down else "below the step"),
             (x[0] < s.step_edge_x).all() and np.abs(gaps[0]).max() < GAP_TOL,
-            f"wheels at x = {x[0].round(3).tolist()} m")
-        add(("lands below the step" if s.step_down else "lands on top of the step")
+            f"wheels at x = {x[0].round(3).tolist()} m",
+        )
+        add(
+            ("lands below the step" if s.step_down else "lands on top of the step")
             + " with both wheels",
             (x[last] > s.step_edge_x).all() and np.abs(gaps[last]).max() < GAP_TOL,
-            f"wheels at x = {x[last].round(3).tolist()} m")
+            f"wheels at x = {x[last].round(3).tolist()} m",
+        )
     return facts
 
 

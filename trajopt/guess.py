@@ -41,7 +41,9 @@ def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
     h_before, h_after = ground_heights(s)
     speed = 0.0
     if s.final_back_wheel_x_min is not None:
-        speed = min(s.initial_speed_max, (s.final_back_wheel_x_min + 0.1 - s.start_back_wheel_x) / T)
+        speed = min(
+            s.initial_speed_max, (s.final_back_wheel_x_min + 0.1 - s.start_back_wheel_x) / T
+        )
     back_wheel_x = s.start_back_wheel_x + speed * t
     land = landing_node(s)
     theta = np.zeros(s.nodes)
@@ -59,8 +61,9 @@ def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
         lift = height * np.sin(np.pi * np.clip((n - k) / max(land - k, 1), 0, 1))
     # ground level under the board: switch when the board centre passes the edge
     centre_x = back_wheel_x + half_wb
-    level = np.where(centre_x < s.step_edge_x, h_before, h_after) if s.has_step \
-        else np.zeros(s.nodes)
+    level = (
+        np.where(centre_x < s.step_edge_x, h_before, h_after) if s.has_step else np.zeros(s.nodes)
+    )
     if s.has_step and s.step_down and s.pop_node is None:
         # fall off the edge ballistically
         t_edge = np.interp(s.step_edge_x, centre_x, t) if speed > 0 else T
@@ -75,8 +78,9 @@ def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
     return np.column_stack([x, y, theta])
 
 
-def _leg_ik(hip: np.ndarray, foot: np.ndarray, pelvis_angle: np.ndarray,
-            p: SkaterParams) -> tuple[np.ndarray, np.ndarray]:
+def _leg_ik(
+    hip: np.ndarray, foot: np.ndarray, pelvis_angle: np.ndarray, p: SkaterParams
+) -> tuple[np.ndarray, np.ndarray]:
     d = foot - hip
     length = np.linalg.norm(d, axis=1)
     extension = np.clip(length - p.lower_leg_length, 0.02, p.leg_extension_max - 0.02)
@@ -85,8 +89,9 @@ def _leg_ik(hip: np.ndarray, foot: np.ndarray, pelvis_angle: np.ndarray,
     return np.clip(hip_angle, -1.4, 1.4), extension
 
 
-def initial_guess(p: SkaterParams, s: ProblemSettings, seed: int | None = None,
-                  noise: float = 0.02) -> dict[str, np.ndarray]:
+def initial_guess(
+    p: SkaterParams, s: ProblemSettings, seed: int | None = None, noise: float = 0.02
+) -> dict[str, np.ndarray]:
     """Guess for the NLP's variable blocks (arrays shaped as in the transcription).
 
     With ``seed`` the sketch's coordinates are perturbed by Gaussian noise of
@@ -116,8 +121,7 @@ def initial_guess(p: SkaterParams, s: ProblemSettings, seed: int | None = None,
     if seed is not None:
         rng = np.random.default_rng(seed)
         q[1:] += rng.normal(0.0, noise, size=(N - 1, NQ))
-        h = np.clip(1.0 + rng.normal(0.0, 0.05, size=N - 1), s.step_factor_min,
-                    s.step_factor_max)
+        h = np.clip(1.0 + rng.normal(0.0, 0.05, size=N - 1), s.step_factor_min, s.step_factor_max)
     dt = s.master_step * h
     dq = np.zeros_like(q)
     dq[1:] = np.diff(q, axis=0) / dt[:, None]

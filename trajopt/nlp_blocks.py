@@ -28,8 +28,7 @@ class DecisionVariables:
 
     blocks: dict[str, _Block] = field(default_factory=dict)
 
-    def add(self, name: str, rows: int, cols: int, lower=-np.inf, upper=np.inf,
-            guess=0.0) -> ca.MX:
+    def add(self, name: str, rows: int, cols: int, lower=-np.inf, upper=np.inf, guess=0.0) -> ca.MX:
         if name in self.blocks:
             raise ValueError(f"variable block {name!r} defined twice")
         shape = (rows, cols)
@@ -94,7 +93,7 @@ class DecisionVariables:
         x = np.asarray(x).ravel()
         for name, b in self.blocks.items():
             n = b.guess.size
-            out[name] = x[offset:offset + n].reshape(b.guess.shape, order="F")
+            out[name] = x[offset : offset + n].reshape(b.guess.shape, order="F")
             offset += n
         return out
 
@@ -144,7 +143,7 @@ class Constraints:
         offset = 0
         for name, expr, lo, hi in self.groups:
             n = lo.size
-            vals = g[offset:offset + n].reshape(lo.shape, order="F")
+            vals = g[offset : offset + n].reshape(lo.shape, order="F")
             viol = np.maximum(lo - vals, 0) + np.maximum(vals - hi, 0)
             for r, c in zip(*np.nonzero(viol > 0)):
                 rows.append((name, int(r), int(c), float(viol[r, c])))

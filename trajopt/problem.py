@@ -54,21 +54,28 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
     tangential, normal = ca.SX.sym("ft", 2), ca.SX.sym("fn", 2)
     effort_si = ca.vertcat(*[u[k] * bw for k in range(NU)])
     feet_si = ca.vertcat(tangential.T, normal.T) * bw
-    residual = eom_functions(p)["residual"](q, dq, acc * g, effort_si, wheel * bw, feet_si,
-                                            stops * bw)
+    residual = eom_functions(p)["residual"](
+        q, dq, acc * g, effort_si, wheel * bw, feet_si, stops * bw
+    )
     residual = residual / eom_row_scale(p)
-    eom = ca.Function("eom_scaled", [q, dq, acc, u, wheel, tangential, normal, stops],
-                      [residual])
+    eom = ca.Function("eom_scaled", [q, dq, acc, u, wheel, tangential, normal, stops], [residual])
     points = kin.ground_points(q, p)
     fb, ff = kin.feet(q, p)
     along_b, above_b = kin.to_deck_frame(q, fb)
     along_f, above_f = kin.to_deck_frame(q, ff)
     along = ca.vertcat(along_b, along_f)
     geometry = ca.Function(
-        "geometry", [q, dq],
-        [ca.vertcat(*[pt[0] for pt in points]), ca.vertcat(*[pt[1] for pt in points]),
-         along, ca.vertcat(above_b, above_f), ca.jtimes(along, q, dq)],
-        ["q", "dq"], ["x", "y", "along", "above", "slip"],
+        "geometry",
+        [q, dq],
+        [
+            ca.vertcat(*[pt[0] for pt in points]),
+            ca.vertcat(*[pt[1] for pt in points]),
+            along,
+            ca.vertcat(above_b, above_f),
+            ca.jtimes(along, q, dq),
+        ],
+        ["q", "dq"],
+        ["x", "y", "along", "above", "slip"],
     )
     tail_y = points[2][1]
     tail_velocity = ca.Function("tail_velocity", [q, dq], [ca.jtimes(tail_y, q, dq)])
@@ -93,10 +100,12 @@ class OllieProblem:
     objective_parts: dict[str, ca.MX] = field(default_factory=dict)
     extra_outputs: dict[str, ca.MX] = field(default_factory=dict)
     #: NLP parameters (changed between stages without rebuilding the solver)
-    parameters: dict[str, ca.MX] = field(default_factory=lambda: {
-        "penalty_scale": ca.MX.sym("penalty_scale"),
-        "friction_smoothing": ca.MX.sym("friction_smoothing"),
-    })
+    parameters: dict[str, ca.MX] = field(
+        default_factory=lambda: {
+            "penalty_scale": ca.MX.sym("penalty_scale"),
+            "friction_smoothing": ca.MX.sym("friction_smoothing"),
+        }
+    )
 
     @property
     def bw(self) -> float:
@@ -110,8 +119,9 @@ def ground_heights(s: ProblemSettings) -> tuple[float, float]:
     return (s.step_height, 0.0) if s.step_down else (0.0, s.step_height)
 
 
-def transcribe(p: SkaterParams, s: ProblemSettings,
-               schedule: "ContactSchedule | None" = None) -> OllieProblem:
+def transcribe(
+    p: SkaterParams, s: ProblemSettings, schedule: ContactSchedule | None = None
+) -> OllieProblem:
     """Build the NLP for parameters ``p`` and settings ``s``.
 
     With a ``schedule`` (see :mod:`trajopt.schedule`) the contacts follow it
@@ -126,10 +136,24 @@ def transcribe(p: SkaterParams, s: ProblemSettings,
     fmax = s.contact_force_max_bw
 
     # ---------------- variables ----------------
-    q_lo = np.array([-2, -0.5, -np.pi / 2, -2, -0.5, -np.pi / 2, np.pi / 4, -np.pi / 2, 0,
-                     -np.pi / 2, 0])
-    q_hi = np.array([6, 3, np.pi / 2, 6, 4, np.pi / 2, 3 * np.pi / 4, np.pi / 2,
-                     p.leg_extension_max, np.pi / 2, p.leg_extension_max])
+    q_lo = np.array(
+        [-2, -0.5, -np.pi / 2, -2, -0.5, -np.pi / 2, np.pi / 4, -np.pi / 2, 0, -np.pi / 2, 0]
+    )
+    q_hi = np.array(
+        [
+            6,
+            3,
+            np.pi / 2,
+            6,
+            4,
+            np.pi / 2,
+            3 * np.pi / 4,
+            np.pi / 2,
+            p.leg_extension_max,
+            np.pi / 2,
+            p.leg_extension_max,
+        ]
+    )
     v_hi = np.array([s.speed_max if i in LINEAR_DOFS else s.spin_max for i in range(NQ)])
     q = V.add("q", NQ, N, q_lo[:, None], q_hi[:, None])
     dq = V.add("dq", NQ, N, -v_hi[:, None], v_hi[:, None])
@@ -170,7 +194,8 @@ def transcribe(p: SkaterParams, s: ProblemSettings,
             jac = fn.tail_jacobian(q[:, k])
             board_mass = ca.diag(ca.DM([p.deck_mass, p.deck_mass, p.deck_inertia]))
             after_board, impulse = contacts.restitution_impulse(
-                board_mass, jac, before[:3], p.tail_restitution)
+                board_mass, jac, before[:3], p.tail_restitution
+            )
             after = ca.vertcat(after_board, before[3:])
             prob.extra_outputs["tail_impulse"] = impulse
             C.add("tail_approaches", ca.mtimes(jac, before[:3]), -np.inf, 0.0)
@@ -190,8 +215,9 @@ def transcribe(p: SkaterParams, s: ProblemSettings,
         behind = V.add("step_behind", 4, N, 0, 10)
         lo, hi = sorted((h_before, h_after))
         ground = V.add("ground_height", 4, N, lo, hi)
-        split, step_products = contacts.step_ground(gx, s.step_edge_x, h_before, h_after,
-                                                    ahead, behind, ground)
+        split, step_products = contacts.step_ground(
+            gx, s.step_edge_x, h_before, h_after, ahead, behind, ground
+        )
         C.equal("step_split", split)
         if schedule is None:
             prob.products["step"] = ca.vertcat(*step_products)
@@ -212,18 +238,25 @@ def transcribe(p: SkaterParams, s: ProblemSettings,
     ext_next = _next(q[[8, 10], :])
     if schedule is None:
         prob.products["wheel_ground"] = ca.vertcat(
-            *contacts.unilateral_contact(wheel_gap_next, wheel))
+            *contacts.unilateral_contact(wheel_gap_next, wheel)
+        )
         prob.products["foot_deck"] = ca.vertcat(
             *contacts.unilateral_contact(_next(above), normal),
             *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg),
         )
         prob.products["hard_stop"] = ca.vertcat(
-            *contacts.hard_stop(ext_next, 0.0, p.leg_extension_max, stop_out, stop_in))
+            *contacts.hard_stop(ext_next, 0.0, p.leg_extension_max, stop_out, stop_in)
+        )
     else:
         # smooth Coulomb law: friction opposes slip, saturating at the cone
-        eps = prob.parameters["friction_smoothing"]
-        smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
-        C.equal("smooth_friction", smooth)
+        if schedule.coulomb:
+            prob.products["foot_deck"] = ca.vertcat(
+                *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg)
+            )
+        else:
+            eps = prob.parameters["friction_smoothing"]
+            smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
+            C.equal("smooth_friction", smooth)
         _scheduled_contact(V, C, "wheel", "wheel_contact", wheel_gap_next, schedule.wheels)
         _scheduled_contact(V, C, "foot_normal", "foot_contact", _next(above), schedule.feet)
         V.fix("stop_out", slice(None), slice(None), 0.0)
@@ -249,8 +282,9 @@ def transcribe(p: SkaterParams, s: ProblemSettings,
     return prob
 
 
-def _scheduled_contact(V: DecisionVariables, C: Constraints, force: str, name: str,
-                       gap_next, active: np.ndarray) -> None:
+def _scheduled_contact(
+    V: DecisionVariables, C: Constraints, force: str, name: str, gap_next, active: np.ndarray
+) -> None:
     """Closed gap where the schedule says contact; zero force elsewhere."""
     entries = [gap_next[i, n] for i, n in zip(*np.nonzero(active))]
     if entries:
@@ -272,8 +306,9 @@ def _fix_step_sides(V: DecisionVariables, schedule, h_before: float, h_after: fl
     ground.guess[...] = level
 
 
-def _boundary_conditions(prob: OllieProblem, q, dq, gap, along, above, start_speed,
-                         start_ground: float) -> None:
+def _boundary_conditions(
+    prob: OllieProblem, q, dq, gap, along, above, start_speed, start_ground: float
+) -> None:
     p, s, C, V = prob.params, prob.settings, prob.constraints, prob.variables
     last = s.nodes - 1
     # start: board level on its wheels, feet on the deck where the skater puts them
@@ -299,12 +334,12 @@ def _boundary_conditions(prob: OllieProblem, q, dq, gap, along, above, start_spe
         C.at_least("wheel_height", gap[:2, s.peak_node], s.min_wheel_height)
     # end: both wheels down, feet over the trucks, rider upright and still
     C.equal("end_wheels_down", gap[:2, last])
-    C.equal("end_feet_over_trucks", along[:, last],
-            np.array([-s.feet_final, s.feet_final]))
+    C.equal("end_feet_over_trucks", along[:, last], np.array([-s.feet_final, s.feet_final]))
     C.equal("end_feet_on_deck", above[:, last])
     for i in range(NQ):
         if i not in moving:
             V.fix("dq", i, last, 0.0)
+    V.fix("acc", slice(None), last, 0.0)  # still: the contacts carry the weight
     if s.rolling:
         C.equal("end_common_speed", dq[0, last] - dq[3, last])
     else:
@@ -312,6 +347,9 @@ def _boundary_conditions(prob: OllieProblem, q, dq, gap, along, above, start_spe
     tol = np.deg2rad(s.final_upright_tolerance_deg)
     C.add("end_upright", q[5, last] + q[6, last] - np.pi / 2, -tol, tol)
     if s.final_back_wheel_x_min is not None:
-        back_wheel_x = q[0, last] - p.wheelbase / 2 * ca.cos(q[2, last]) \
+        back_wheel_x = (
+            q[0, last]
+            - p.wheelbase / 2 * ca.cos(q[2, last])
             + p.ground_clearance * ca.sin(q[2, last])
+        )
         C.at_least("end_distance", back_wheel_x, s.final_back_wheel_x_min)

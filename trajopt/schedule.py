@@ -37,10 +37,13 @@ class ContactSchedule:
     wheels: np.ndarray
     feet: np.ndarray
     ahead: np.ndarray
+    #: friction by exact Coulomb complementarity (True) or the smooth law (False)
+    coulomb: bool = False
 
 
-def schedule_from_guess(p: SkaterParams, s: ProblemSettings,
-                        guess: dict[str, np.ndarray]) -> ContactSchedule:
+def schedule_from_guess(
+    p: SkaterParams, s: ProblemSettings, guess: dict[str, np.ndarray]
+) -> ContactSchedule:
     """Read a contact schedule off a guess's kinematics."""
     q = guess["q"].T
     k = kin.evaluate(p, q)

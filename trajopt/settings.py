@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ollie_env.model import SkaterParams
 
@@ -57,8 +58,14 @@ class ProblemSettings:
             raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
         if self.nodes < 10:
             raise ValueError(f"nodes must be at least 10, got {self.nodes}")
-        for name in ("master_step", "step_factor_min", "speed_max", "spin_max",
-                     "contact_force_max_bw", "feet_final"):
+        for name in (
+            "master_step",
+            "step_factor_min",
+            "speed_max",
+            "spin_max",
+            "contact_force_max_bw",
+            "feet_final",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not self.step_factor_min <= self.step_factor_max:
@@ -85,7 +92,7 @@ class ProblemSettings:
     def rolling(self) -> bool:
         return self.initial_speed_max > 0
 
-    def replace(self, **changes: Any) -> "ProblemSettings":
+    def replace(self, **changes: Any) -> ProblemSettings:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -95,13 +102,24 @@ class ProblemSettings:
 #: What each manoeuvre changes from the base settings (the authors' set-up).
 MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     "SO": {},
-    "RO": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
-           "ground_penalty_gain": 10.0},
-    "OD": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
-           "ground_penalty_gain": 10.0, "step_height": 0.36, "step_down": True,
-           "pop_node": None, "peak_node": None, "min_wheel_height": None},
-    "OU": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0,
-           "ground_penalty_gain": 10.0, "step_height": 0.1, "step_down": False},
+    "RO": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0, "ground_penalty_gain": 10.0},
+    "OD": {
+        "initial_speed_max": 5.0,
+        "final_back_wheel_x_min": 2.0,
+        "ground_penalty_gain": 10.0,
+        "step_height": 0.36,
+        "step_down": True,
+        "pop_node": None,
+        "peak_node": None,
+        "min_wheel_height": None,
+    },
+    "OU": {
+        "initial_speed_max": 5.0,
+        "final_back_wheel_x_min": 2.0,
+        "ground_penalty_gain": 10.0,
+        "step_height": 0.1,
+        "step_down": False,
+    },
 }
 
 
@@ -159,8 +177,9 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
     return flat
 
 
-def build_settings(manoeuvre: str, overrides: Mapping[str, Any] | None = None
-                   ) -> tuple[SkaterParams, ProblemSettings]:
+def build_settings(
+    manoeuvre: str, overrides: Mapping[str, Any] | None = None
+) -> tuple[SkaterParams, ProblemSettings]:
     """Model parameters and problem settings for a manoeuvre plus user overrides.
 
     ``rider_mass`` is accepted as a key: it scales every rider link's mass so

@@ -8,9 +8,10 @@ solver: the penalty weight is an NLP parameter.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -23,34 +24,42 @@ from .schedule import schedule_from_guess
 from .settings import ProblemSettings
 
 COMPLEMENTARITY_TOL = 1e-6
-WARM_MU_INIT = 1e-6
+WARM_MU_INIT = 1e-8
 WARM_INIT = "yes"
 
 
 @dataclass(frozen=True)
 class Stage:
-    """One IPOPT run: ``scheduled`` solves the mode-scheduled relaxation."""
+    """One IPOPT run.
+
+    ``scheduled`` stages solve the mode-scheduled relaxation (contacts read off
+    the guess) with friction either smooth (``friction_smoothing`` > 0, a tanh
+    law of the slip) or exact Coulomb complementarity (``friction_smoothing`` =
+    0). Unscheduled stages solve the full problem.
+    """
 
     scheduled: bool
     max_iter: int
     tol: float
-    friction_smoothing: float = 0.05  # m/s, slip scale of the smooth friction law
+    friction_smoothing: float = 0.0  # m/s; 0: Coulomb complementarity
     penalty_scale: float = 1.0  # multiplies alpha
-    skip_if_solved: bool = False  # skip when J_P is already below tolerance
+    skip_if_solved: bool = False  # skip when an unscheduled stage already solved it
 
 
 DEFAULT_STAGES = (
     Stage(True, 300, 1e-4, friction_smoothing=0.5),
     Stage(True, 300, 1e-4, friction_smoothing=0.15),
-    Stage(True, 600, 1e-6, friction_smoothing=0.05),
-    Stage(False, 2000, 1e-8),
-    Stage(False, 500, 1e-8, penalty_scale=10.0, skip_if_solved=True),
+    Stage(True, 300, 1e-6, friction_smoothing=0.05),
+    Stage(True, 300, 1e-6, friction_smoothing=0.01),
+    Stage(True, 300, 1e-6, friction_smoothing=0.002),
+    Stage(True, 500, 1e-8),
+    Stage(False, 1500, 1e-8),
     Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
 )
 #: From an earlier solution: straight to the unscheduled problem.
 WARM_STAGES = (
     Stage(False, 2000, 1e-8),
-    Stage(False, 500, 1e-8, penalty_scale=10.0, skip_if_solved=True),
+    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
 )
 
 
@@ -71,6 +80,7 @@ class SolveResult:
     timing: dict[str, float] = field(default_factory=dict)
     stage_log: list[dict] = field(default_factory=list)
     extras: dict[str, float] = field(default_factory=dict)
+    contact_sequence: str = "optimised"
 
     @property
     def solved(self) -> bool:
@@ -81,9 +91,18 @@ class SolveResult:
 class _Progress(ca.Callback):
     """IPOPT iteration callback: prints iteration, objective, violation and J_P."""
 
-    def __init__(self, name: str, nx: int, ng: int, np_: int, jp: ca.Function,
-                 lbg: np.ndarray, ubg: np.ndarray, printer: Callable[[str], None],
-                 every: int):
+    def __init__(
+        self,
+        name: str,
+        nx: int,
+        ng: int,
+        np_: int,
+        jp: ca.Function,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        printer: Callable[[str], None],
+        every: int,
+    ):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_ = nx, ng, np_
         self.jp, self.lbg, self.ubg = jp, lbg, ubg
@@ -122,8 +141,10 @@ class _Progress(ca.Callback):
             g = np.asarray(d["g"]).ravel()
             viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
             jp = float(self.jp(d["x"]))
-            self.printer(f"  {self.label} iter {self.iteration:5d}  objective "
-                         f"{float(d['f']):12.5e}  max violation {viol:9.2e}  J_P {jp:9.2e}")
+            self.printer(
+                f"  {self.label} iter {self.iteration:5d}  objective "
+                f"{float(d['f']):12.5e}  max violation {viol:9.2e}  J_P {jp:9.2e}"
+            )
         self.iteration += 1
         return [0]
 
@@ -139,19 +160,21 @@ def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
         "ipopt.acceptable_constr_viol_tol": 1e-7,
         "ipopt.print_level": 0,
         "ipopt.linear_solver": "mumps",
-        "ipopt.mu_strategy": "monotone",
+        "ipopt.mu_strategy": "adaptive" if stage.scheduled else "monotone",
         "ipopt.bound_relax_factor": 0.0,
         "print_time": False,
     }
     if warm and (same or not stage.scheduled):
-        opts.update({
-            "ipopt.warm_start_init_point": WARM_INIT,
-            "ipopt.mu_init": WARM_MU_INIT if not stage.scheduled else 1e-4,
-            "ipopt.warm_start_bound_push": 1e-8,
-            "ipopt.warm_start_mult_bound_push": 1e-8,
-            "ipopt.bound_push": 1e-8,
-            "ipopt.bound_frac": 1e-8,
-        })
+        opts.update(
+            {
+                "ipopt.warm_start_init_point": WARM_INIT,
+                "ipopt.mu_init": WARM_MU_INIT if not stage.scheduled else 1e-4,
+                "ipopt.warm_start_bound_push": 1e-8,
+                "ipopt.warm_start_mult_bound_push": 1e-8,
+                "ipopt.bound_push": 1e-8,
+                "ipopt.bound_frac": 1e-8,
+            }
+        )
     return opts
 
 
@@ -187,11 +210,14 @@ def _resplit(prob: OllieProblem, x: np.ndarray) -> np.ndarray:
     return prob.variables.pack(values)
 
 
-def solve(params: SkaterParams, settings: ProblemSettings,
-          guess: dict[str, np.ndarray] | None = None,
-          stages: tuple[Stage, ...] = DEFAULT_STAGES,
-          printer: Callable[[str], None] | None = print,
-          progress_every: int = 50) -> SolveResult:
+def solve(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    guess: dict[str, np.ndarray] | None = None,
+    stages: tuple[Stage, ...] = DEFAULT_STAGES,
+    printer: Callable[[str], None] | None = print,
+    progress_every: int = 50,
+) -> SolveResult:
     """Transcribe and solve. ``guess`` defaults to the deterministic sketch.
 
     With the default stages, a cold start first solves the mode-scheduled
@@ -205,56 +231,105 @@ def solve(params: SkaterParams, settings: ProblemSettings,
     x0 = full.prob.variables.pack(guess)
     timing: dict[str, float] = {"build": time.perf_counter() - start}
     if printer:
-        printer(f"{settings.manoeuvre}: {full.prob.variables.size} variables, "
-                f"{full.prob.constraints.size} constraints")
+        printer(
+            f"{settings.manoeuvre}: {full.prob.variables.size} variables, "
+            f"{full.prob.constraints.size} constraints"
+        )
     lam_x = lam_g = None
     stage_log = []
     iterations = 0
-    stats: dict = {}
-    scheduled_nlp = previous = None
+    scheduled: dict[bool, _Compiled] = {}
+    previous = None
+    best: tuple[np.ndarray, dict, bool] | None = None  # (x, stats, unscheduled)
+    x_guess = x0
     for i, stage in enumerate(stages):
-        if stage.skip_if_solved and i > 0 and full.jp(x0) < COMPLEMENTARITY_TOL:
+        if stage.skip_if_solved and best is not None and best[2]:
             continue
+        coulomb = stage.friction_smoothing == 0
         if stage.scheduled:
-            if scheduled_nlp is None:
-                schedule = schedule_from_guess(params, settings, full.prob.variables.unpack(x0))
-                scheduled_nlp = _compile(transcribe(params, settings, schedule))
-            compiled = scheduled_nlp
+            if coulomb not in scheduled:
+                schedule = schedule_from_guess(
+                    params, settings, full.prob.variables.unpack(x_guess)
+                )
+                schedule = dataclasses.replace(schedule, coulomb=coulomb)
+                scheduled[coulomb] = _compile(transcribe(params, settings, schedule))
+            compiled = scheduled[coulomb]
         else:
             compiled = full
         opts = {"expand": True}
         opts.update(_ipopt_options(stage, warm=previous is not None, same=compiled is previous))
-        label = f"stage {i + 1} ({'scheduled' if stage.scheduled else 'unscheduled'})"
+        kind = (
+            "unscheduled"
+            if not stage.scheduled
+            else (
+                "scheduled, Coulomb friction"
+                if coulomb
+                else f"scheduled, smooth friction {stage.friction_smoothing:g} m/s"
+            )
+        )
+        label = f"stage {i + 1} ({kind})"
         if printer is not None:
-            callback = _Progress("progress", x0.size, compiled.lbg.size, 0, full.jp,
-                                 compiled.lbg, compiled.ubg, printer, progress_every)
+            callback = _Progress(
+                "progress",
+                x0.size,
+                compiled.lbg.size,
+                0,
+                full.jp,
+                compiled.lbg,
+                compiled.ubg,
+                printer,
+                progress_every,
+            )
             callback.label = label
             opts["iteration_callback"] = callback
         solver = ca.nlpsol("ollie", "ipopt", compiled.nlp, opts)
-        kwargs = {"x0": np.clip(x0, compiled.lbx, compiled.ubx), "lbx": compiled.lbx,
-                  "ubx": compiled.ubx, "lbg": compiled.lbg, "ubg": compiled.ubg,
-                  "p": [stage.penalty_scale, stage.friction_smoothing]}
+        kwargs = {
+            "x0": np.clip(x0, compiled.lbx, compiled.ubx),
+            "lbx": compiled.lbx,
+            "ubx": compiled.ubx,
+            "lbg": compiled.lbg,
+            "ubg": compiled.ubg,
+            "p": [stage.penalty_scale, max(stage.friction_smoothing, 1e-3)],
+        }
         if lam_x is not None and compiled is previous:
             kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
         t0 = time.perf_counter()
         sol = solver(**kwargs)
         stats = solver.stats()
-        x0 = np.asarray(sol["x"]).ravel()
+        x_new = np.asarray(sol["x"]).ravel()
         if stage.scheduled:
-            x0 = _resplit(full.prob, x0)  # harmless between scheduled stages
-        lam_x, lam_g = sol["lam_x"], sol["lam_g"]
-        previous = compiled
+            x_new = _resplit(full.prob, x_new)
         iterations += stats["iter_count"]
         for key, value in stats.items():
             if key.startswith("t_wall_"):
                 timing[key] = timing.get(key, 0.0) + value
-        jp = float(full.jp(x0))
-        stage_log.append({"stage": label, "status": stats["return_status"],
-                          "iterations": stats["iter_count"], "J_P": jp,
-                          "wall_time": time.perf_counter() - t0})
+        jp = float(full.jp(x_new))
+        stage_log.append(
+            {
+                "stage": label,
+                "status": stats["return_status"],
+                "iterations": stats["iter_count"],
+                "J_P": jp,
+                "wall_time": time.perf_counter() - t0,
+            }
+        )
         if printer:
-            printer(f"  {label}: {stats['return_status']} after {stats['iter_count']} "
-                    f"iterations ({time.perf_counter() - t0:.1f} s), J_P = {jp:.2e}")
+            printer(
+                f"  {label}: {stats['return_status']} after {stats['iter_count']} "
+                f"iterations ({time.perf_counter() - t0:.1f} s), J_P = {jp:.2e}"
+            )
+        solved_here = (
+            bool(stats["success"]) and jp < COMPLEMENTARITY_TOL and (not stage.scheduled or coulomb)
+        )
+        if solved_here:
+            best = (x_new, stats, not stage.scheduled)
+        # the next stage continues from here (a failed unscheduled stage can
+        # still be rescued by a stronger penalty); the answer is the best solved
+        x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
+    if best is not None:
+        x0, stats, free_contacts = best
+    else:
+        free_contacts = True
     prob = full.prob
     V, C = prob.variables, prob.constraints
     x = full.nlp["x"]
@@ -264,18 +339,34 @@ def solve(params: SkaterParams, settings: ProblemSettings,
     jf, jt, jp = (float(v) for v in parts_fun(x0))
     gval = np.asarray(ca.Function("g", [x], [full.nlp["g"]])(x0)).ravel()
     viol = np.maximum(full.lbg - gval, 0) + np.maximum(gval - full.ubg, 0)
-    products = ca.Function("products", [x], [ca.vertcat(*[ca.vec(e) for e in
-                                                           prob.products.values()])])
+    products = ca.Function(
+        "products", [x], [ca.vertcat(*[ca.vec(e) for e in prob.products.values()])]
+    )
     max_comp = float(np.max(np.abs(np.asarray(products(x0)))))
-    extras = {name: float(ca.Function(name, [x], [expr])(x0)) for name, expr in
-              prob.extra_outputs.items() if expr.numel() == 1}
+    extras = {
+        name: float(ca.Function(name, [x], [expr])(x0))
+        for name, expr in prob.extra_outputs.items()
+        if expr.numel() == 1
+    }
     success = bool(stats.get("success", False))
+    extras_sequence = (
+        "optimised"
+        if free_contacts
+        else "from the sketch (unscheduled stage did not improve on it)"
+    )
     return SolveResult(
-        problem=prob, values=values, success=success, status=stats.get("return_status", "?"),
-        iterations=iterations, wall_time=time.perf_counter() - start,
-        objective={"J_F": jf, "J_tau": jt, "J_P": jp,
-                   "total": jf + jt + settings.alpha * jp},
-        max_complementarity=max_comp, max_violation=float(viol.max(initial=0.0)),
-        worst_violations=C.violations(gval), timing=timing, stage_log=stage_log,
+        problem=prob,
+        values=values,
+        success=success,
+        status=stats.get("return_status", "?"),
+        iterations=iterations,
+        wall_time=time.perf_counter() - start,
+        objective={"J_F": jf, "J_tau": jt, "J_P": jp, "total": jf + jt + settings.alpha * jp},
+        max_complementarity=max_comp,
+        max_violation=float(viol.max(initial=0.0)),
+        worst_violations=C.violations(gval),
+        timing=timing,
+        stage_log=stage_log,
         extras=extras,
+        contact_sequence=extras_sequence,
     )

@@ -10,8 +10,9 @@ from ollie_env.reference import ReferenceMotion
 from .settings import ProblemSettings
 
 
-def guess_from_reference(ref: ReferenceMotion, p: SkaterParams, s: ProblemSettings
-                         ) -> dict[str, np.ndarray]:
+def guess_from_reference(
+    ref: ReferenceMotion, p: SkaterParams, s: ProblemSettings
+) -> dict[str, np.ndarray]:
     """Resample a reference onto this problem's nodes as NLP variable blocks.
 
     Node times are spread evenly over the reference's duration, so a 60-node
