@@ -79,8 +79,7 @@ def main(argv: list[str] | None = None) -> int:
 def cmd_solve(args: argparse.Namespace) -> int:
     from .export import reference_from_values
     from .facts import check_facts
-    from .guess import initial_guess
-    from .solve import DEFAULT_STAGES, WARM_STAGES, solve
+    from .solve import WARM_STAGES, solve, solve_cold
     from .warm_start import guess_from_reference
 
     if args.out.suffix != ".npz":
@@ -97,11 +96,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     printer = None if args.quiet else print
     if args.warm_start:
         guess = guess_from_reference(ReferenceMotion.load(args.warm_start), params, settings)
-        stages = WARM_STAGES
+        result = solve(params, settings, guess=guess, stages=WARM_STAGES, printer=printer)
     else:
-        guess = initial_guess(params, settings, seed=args.seed)
-        stages = DEFAULT_STAGES
-    result = solve(params, settings, guess=guess, stages=stages, printer=printer)
+        result = solve_cold(params, settings, seed=args.seed, printer=printer)
     stats = {
         "status": result.status,
         "success": result.success,
@@ -114,7 +111,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         "max_constraint_violation": result.max_violation,
         "stages": result.stage_log,
         "tail_impulse": result.extras.get("tail_impulse", 0.0),
-        "ipopt": {"linear_solver": "mumps", "tol": stages[-1].tol},
+        "ipopt": {"linear_solver": "mumps", "tol": 1e-8},
+        "contact_sequence": result.contact_sequence,
         "warm_start": str(args.warm_start) if args.warm_start else None,
         "seed": args.seed,
     }

@@ -25,15 +25,28 @@ def _smooth(x: np.ndarray) -> np.ndarray:
     return x * x * (3 - 2 * x)
 
 
-def landing_node(s: ProblemSettings) -> int:
+def sketch_peak_node(s: ProblemSettings, shift: int = 0) -> int | None:
+    """Node of the sketch's highest point (the problem's peak node, shifted)."""
+    if s.pop_node is None:
+        return None
+    peak = s.peak_node if s.peak_node is not None else (s.pop_node + s.nodes) // 2
+    return int(np.clip(peak + shift, s.pop_node + 3, s.nodes - 8))
+
+
+def landing_node(s: ProblemSettings, shift: int = 0) -> int:
     """Node at which the sketch puts the board back on the ground."""
-    if s.pop_node is not None and s.peak_node is not None:
-        return min(s.nodes - 6, 2 * s.peak_node - s.pop_node)
-    return int(0.75 * (s.nodes - 1))
+    peak = sketch_peak_node(s, shift)
+    if peak is not None:
+        return min(s.nodes - 6, 2 * peak - s.pop_node)
+    return int(0.75 * (s.nodes - 1)) + shift
 
 
-def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
-    """Board pose (N, 3) of the sketch: x_s, y_s, th_s."""
+def board_sketch(p: SkaterParams, s: ProblemSettings, shift: int = 0) -> np.ndarray:
+    """Board pose (N, 3) of the sketch: x_s, y_s, th_s.
+
+    ``shift`` moves the sketch's flight peak (and so its landing) by that many
+    nodes; the retry ladder uses it to offer IPOPT another contact schedule.
+    """
     n = np.arange(s.nodes)
     T = s.master_step * (s.nodes - 1)
     t = n * s.master_step
@@ -45,7 +58,7 @@ def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
             s.initial_speed_max, (s.final_back_wheel_x_min + 0.1 - s.start_back_wheel_x) / T
         )
     back_wheel_x = s.start_back_wheel_x + speed * t
-    land = landing_node(s)
+    land = landing_node(s, shift)
     theta = np.zeros(s.nodes)
     lift = np.zeros(s.nodes)
     if s.pop_node is not None:
@@ -53,7 +66,7 @@ def board_sketch(p: SkaterParams, s: ProblemSettings) -> np.ndarray:
         theta_pop = np.arctan2(hc, p.deck_length / 2 - half_wb)
         start_tilt = max(0, k - 8)
         theta += theta_pop * _smooth((n - start_tilt) / max(k - start_tilt, 1))
-        peak = s.peak_node if s.peak_node is not None else (k + land) // 2
+        peak = sketch_peak_node(s, shift)
         theta *= 1 - _smooth((n - k) / max(peak - k, 1))
         height = (s.min_wheel_height or 0.0) + 0.05
         if s.has_step and not s.step_down:
@@ -90,15 +103,20 @@ def _leg_ik(
 
 
 def initial_guess(
-    p: SkaterParams, s: ProblemSettings, seed: int | None = None, noise: float = 0.02
+    p: SkaterParams,
+    s: ProblemSettings,
+    seed: int | None = None,
+    noise: float = 0.02,
+    shift: int = 0,
 ) -> dict[str, np.ndarray]:
     """Guess for the NLP's variable blocks (arrays shaped as in the transcription).
 
     With ``seed`` the sketch's coordinates are perturbed by Gaussian noise of
     standard deviation ``noise`` (m or rad) and the step factors jittered.
+    ``shift`` moves the sketch's flight peak by that many nodes.
     """
     N = s.nodes
-    board = board_sketch(p, s)
+    board = board_sketch(p, s, shift)
     x_s, y_s, th_s = board.T
     e = np.column_stack([np.cos(th_s), np.sin(th_s)])
     frac = _smooth(np.arange(N) / (N - 1))

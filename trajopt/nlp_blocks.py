@@ -141,7 +141,7 @@ class Constraints:
         g = np.asarray(g).ravel()
         rows = []
         offset = 0
-        for name, expr, lo, hi in self.groups:
+        for name, _, lo, hi in self.groups:
             n = lo.size
             vals = g[offset : offset + n].reshape(lo.shape, order="F")
             viol = np.maximum(lo - vals, 0) + np.maximum(vals - hi, 0)

@@ -370,3 +370,42 @@ def solve(
         extras=extras,
         contact_sequence=extras_sequence,
     )
+
+
+#: Sketch variations tried in turn when a cold start does not solve: shifts of
+#: the sketch's flight peak in nodes. Deterministic: the same inputs always
+#: take the same path.
+RETRY_SHIFTS = (0, -3, 3)
+
+
+def solve_cold(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    seed: int | None = None,
+    shifts: tuple[int, ...] = RETRY_SHIFTS,
+    printer: Callable[[str], None] | None = print,
+) -> SolveResult:
+    """Cold start with the retry ladder: the first attempt that solves wins.
+
+    Returns the solved result, or the attempt with the lowest J_P when none
+    solves. ``result.stage_log`` records every attempt.
+    """
+    best: SolveResult | None = None
+    log: list[dict] = []
+    start = time.perf_counter()
+    for attempt, shift in enumerate(shifts):
+        if printer and attempt:
+            printer(f"attempt {attempt + 1}: sketch peak shifted by {shift:+d} nodes")
+        guess = initial_guess(params, settings, seed=seed, shift=shift)
+        result = solve(params, settings, guess=guess, printer=printer)
+        for entry in result.stage_log:
+            log.append({"attempt": attempt + 1, "sketch_shift": shift, **entry})
+        if best is None or result.solved or result.objective["J_P"] < best.objective["J_P"]:
+            best = result
+        if result.solved:
+            break
+    assert best is not None
+    best.stage_log = log
+    best.iterations = sum(entry["iterations"] for entry in log)
+    best.wall_time = time.perf_counter() - start
+    return best

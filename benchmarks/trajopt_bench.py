@@ -1,0 +1,105 @@
+"""Cold-start benchmark of the trajectory optimiser.
+
+For each manoeuvre: one solve from the default deterministic guess and K
+solves from seeded perturbations of it (the same path a user's
+``python -m trajopt solve`` takes, retry ladder included). Prints success rate,
+median and max wall time, IPOPT iterations and how IPOPT's time splits
+between function evaluations and the rest; writes the table as Markdown and
+the raw rows as JSON.
+
+    python benchmarks/trajopt_bench.py --seeds 20 --jobs 2 --out benchmarks/results
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from trajopt.export import reference_from_values  # noqa: E402
+from trajopt.facts import check_facts  # noqa: E402
+from trajopt.settings import MANOEUVRES, build_settings  # noqa: E402
+from trajopt.solve import solve_cold  # noqa: E402
+
+
+def run_one(job: tuple[str, int | None, int]) -> dict:
+    manoeuvre, seed, nodes = job
+    params, settings = build_settings(manoeuvre, {"nodes": nodes})
+    start = time.perf_counter()
+    result = solve_cold(params, settings, seed=seed, printer=None)
+    wall = time.perf_counter() - start
+    ref = reference_from_values(params, settings, result.values, {})
+    facts_hold = all(f.holds for f in check_facts(ref, settings))
+    evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
+    return {
+        "manoeuvre": manoeuvre,
+        "seed": seed,
+        "solved": bool(result.solved and facts_hold),
+        "status": result.status,
+        "J_P": result.objective["J_P"],
+        "iterations": result.iterations,
+        "wall_time": wall,
+        "function_eval_time": evals,
+        "attempts": max(entry["attempt"] for entry in result.stage_log),
+        "contact_sequence": result.contact_sequence,
+    }
+
+
+def table(rows: list[dict], nodes: int) -> str:
+    lines = [
+        f"| manoeuvre (N = {nodes}) | solved | median wall [s] | max wall [s] | "
+        "median iterations | function evals / IPOPT rest [%] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for m in sorted({r["manoeuvre"] for r in rows}, key=MANOEUVRES.index):
+        mine = [r for r in rows if r["manoeuvre"] == m]
+        walls = [r["wall_time"] for r in mine]
+        evals = sum(r["function_eval_time"] for r in mine) / max(sum(walls), 1e-9)
+        lines.append(
+            f"| {m} | {sum(r['solved'] for r in mine)}/{len(mine)} | "
+            f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
+            f"{statistics.median(r['iterations'] for r in mine):.0f} | "
+            f"{100 * evals:.0f} / {100 * (1 - evals):.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--manoeuvres", nargs="+", default=list(MANOEUVRES))
+    parser.add_argument("--seeds", type=int, default=20, help="perturbed guesses per manoeuvre")
+    parser.add_argument("--nodes", type=int, default=60)
+    parser.add_argument("--jobs", type=int, default=2, help="parallel solves")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    args = parser.parse_args(argv)
+    jobs = [
+        (m.upper(), seed, args.nodes)
+        for m in args.manoeuvres
+        for seed in [None, *range(1, args.seeds + 1)]
+    ]
+    rows = []
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for row in pool.map(run_one, jobs):
+            rows.append(row)
+            print(
+                f"{row['manoeuvre']} seed={row['seed']}: "
+                f"{'solved' if row['solved'] else 'FAILED'} in {row['wall_time']:.1f} s, "
+                f"{row['iterations']} iterations, attempts {row['attempts']}",
+                flush=True,
+            )
+    text = table(rows, args.nodes)
+    print(text)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "trajopt_bench.md").write_text(text + "\n")
+    (args.out / "trajopt_bench.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
