@@ -142,7 +142,8 @@ class ReferenceMotion:
         try:
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **payload)
-            os.replace(tmp, path)
+            os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
 
 from .problem import ground_heights
@@ -102,6 +103,21 @@ def _leg_ik(
     return np.clip(hip_angle, -1.4, 1.4), extension
 
 
+def _conserve_horizontal_momentum(p: SkaterParams, q: np.ndarray) -> None:
+    """Shift board and rider along x so the total centre of mass moves uniformly.
+
+    No horizontal force acts on board and rider (the wheels are frictionless),
+    so their common centre of mass keeps its initial speed; a sketch that
+    respects this is much closer to a solution.
+    """
+    pos = kin.evaluate(p, q)["pos"][:, :, 0]  # (N, B)
+    masses = np.array(p.body_masses())
+    com = pos @ masses / masses.sum()
+    n = np.arange(len(com))
+    target = com[0] + (com[1] - com[0]) * n if len(com) > 1 else com
+    q[:, [0, 3]] += (target - com)[:, None]
+
+
 def initial_guess(
     p: SkaterParams,
     s: ProblemSettings,
@@ -135,6 +151,7 @@ def initial_guess(
     hip_f = q[:, 3:5] + [half_pelvis, 0]
     q[:, 7], q[:, 8] = _leg_ik(hip_b, foot_b, q[:, 5], p)
     q[:, 9], q[:, 10] = _leg_ik(hip_f, foot_f, q[:, 5], p)
+    _conserve_horizontal_momentum(p, q)
     h = np.ones(N - 1)
     if seed is not None:
         rng = np.random.default_rng(seed)

@@ -294,12 +294,18 @@ def _scheduled_contact(
 
 
 def _fix_step_sides(V: DecisionVariables, schedule, h_before: float, h_after: float) -> None:
-    """Keep each ground point on its scheduled side of the step edge."""
+    """Keep each ground point on its scheduled side of the step edge.
+
+    Where the schedule leaves the side open (airborne near a step-up edge),
+    the point must clear the higher level instead.
+    """
     ahead = schedule.ahead
+    either = schedule.either_side if schedule.either_side is not None else np.zeros_like(ahead)
     b_ahead, b_behind = V.blocks["step_ahead"], V.blocks["step_behind"]
-    b_ahead.upper[~ahead] = 0.0
-    b_behind.upper[ahead] = 0.0
+    b_ahead.upper[~ahead & ~either] = 0.0
+    b_behind.upper[ahead & ~either] = 0.0
     level = np.where(ahead, h_after, h_before)
+    level[either] = max(h_before, h_after)
     ground = V.blocks["ground_height"]
     ground.lower[...] = level
     ground.upper[...] = level

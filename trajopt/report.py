@@ -40,6 +40,7 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     finally:
         plt.close(fig)
@@ -258,6 +259,7 @@ def animation(ref: ReferenceMotion, path: Path, fps: int = 25) -> Path:
     os.close(fd)
     try:
         imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)
@@ -376,6 +378,7 @@ def summary_markdown(
     fd, tmp = tempfile.mkstemp(prefix=".summary.", suffix=".md", dir=folder)
     with os.fdopen(fd, "w") as fh:
         fh.write("\n".join(lines))
+    os.chmod(tmp, 0o644)
     os.replace(tmp, out)
     return out
 

@@ -21,6 +21,7 @@ from ollie_env.model import SkaterParams
 from .problem import ground_heights
 from .settings import ProblemSettings
 
+EDGE_MARGIN = 0.3  # m: airborne points this close to a step-up edge may be on either side
 CONTACT_GAP = 1e-3  # m: a sketch point this close to its surface is in contact
 BACK_FOOT_OFF = (2, 3)  # nodes before and after the pop without back-foot force
 
@@ -39,6 +40,9 @@ class ContactSchedule:
     ahead: np.ndarray
     #: friction by exact Coulomb complementarity (True) or the smooth law (False)
     coulomb: bool = False
+    #: (4, N) True where an airborne point near a step-up edge may be on either
+    #: side; it must then clear the higher level
+    either_side: np.ndarray | None = None
 
 
 def schedule_from_guess(
@@ -60,4 +64,10 @@ def schedule_from_guess(
         # the back foot leaves the tail just before it strikes the ground
         lo, hi = max(0, s.pop_node - BACK_FOOT_OFF[0]), min(s.nodes, s.pop_node + BACK_FOOT_OFF[1])
         feet[0, lo:hi] = False
-    return ContactSchedule(wheels=wheels, feet=feet, ahead=ahead.T)
+    either = np.zeros_like(ahead)
+    if s.has_step and not s.step_down:
+        touching = np.zeros_like(ahead)
+        touching[:, :2] = wheel_down
+        near = np.abs(points[:, :, 0] - s.step_edge_x) < EDGE_MARGIN
+        either = near & ~touching
+    return ContactSchedule(wheels=wheels, feet=feet, ahead=ahead.T, either_side=either.T)

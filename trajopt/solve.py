@@ -44,6 +44,7 @@ class Stage:
     friction_smoothing: float = 0.0  # m/s; 0: Coulomb complementarity
     penalty_scale: float = 1.0  # multiplies alpha
     skip_if_solved: bool = False  # skip when an unscheduled stage already solved it
+    acceptable_tol: float = 1e-6  # IPOPT's acceptable (optimality) tolerance
 
 
 DEFAULT_STAGES = (
@@ -52,7 +53,7 @@ DEFAULT_STAGES = (
     Stage(True, 300, 1e-6, friction_smoothing=0.05),
     Stage(True, 300, 1e-6, friction_smoothing=0.01),
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
-    Stage(True, 500, 1e-8),
+    Stage(True, 2000, 1e-8, acceptable_tol=1e-3),
     Stage(False, 1500, 1e-8),
     Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
 )
@@ -155,7 +156,8 @@ def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
         "ipopt.tol": stage.tol,
         "ipopt.constr_viol_tol": 1e-6,
         "ipopt.compl_inf_tol": stage.tol,
-        "ipopt.acceptable_tol": 1e-6,
+        "ipopt.acceptable_tol": stage.acceptable_tol,
+        "ipopt.acceptable_iter": 10,
         "ipopt.acceptable_compl_inf_tol": 1e-9,
         "ipopt.acceptable_constr_viol_tol": 1e-7,
         "ipopt.print_level": 0,
@@ -257,7 +259,7 @@ def solve(
         else:
             compiled = full
         opts = {"expand": True}
-        opts.update(_ipopt_options(stage, warm=previous is not None, same=compiled is previous))
+        opts.update(_ipopt_options(stage, warm=i > 0, same=compiled is previous))
         kind = (
             "unscheduled"
             if not stage.scheduled
@@ -323,9 +325,12 @@ def solve(
         )
         if solved_here:
             best = (x_new, stats, not stage.scheduled)
-        # the next stage continues from here (a failed unscheduled stage can
-        # still be rescued by a stronger penalty); the answer is the best solved
-        x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
+        if stage.scheduled or solved_here or best is None:
+            x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
+        # else: a failed unscheduled stage; the next one restarts from the best
+        # solved point (its multipliers belong to another problem: none passed)
+        else:
+            x0, lam_x, lam_g, previous = best[0], None, None, None
     if best is not None:
         x0, stats, free_contacts = best
     else:
