@@ -143,7 +143,7 @@ class ReferenceMotion:
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **payload)
             os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+            os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
