@@ -51,7 +51,7 @@ def _independent_peaks(ref):
     first_air = int(np.argmax(up))
     end = int(ref["impact_nodes"][0]) if ref["impact_nodes"].size else first_air - 1
     touchdown = first_air + int(np.argmax(~up[first_air:]))
-    return grf[: end + 1].max(), grf[max(touchdown - 1, end + 1):].max()
+    return grf[: end + 1].max(), grf[max(touchdown - 1, end + 1) :].max()
 
 
 def test_summary_grf_numbers_match_an_independent_computation(report):

@@ -119,6 +119,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "ground_penalty_gain": 10.0,
         "step_height": 0.1,
         "step_down": False,
+        "step_edge_x": 1.5,  # far enough that the pop happens before the edge
     },
 }
 
