@@ -142,8 +142,8 @@ def test_hard_stop_holds_a_pushed_joint_at_its_limit():
     assert np.allclose(sol[2 * n : 3 * n - 1], 0, atol=1e-6)  # the lower stop never pushes
 
 
-@pytest.mark.parametrize("x_point,expected", [(0.5, 0.36), (1.19, 0.36), (1.21, 0.0), (2.0, 0.0)])
-def test_step_ground_picks_the_level_under_the_point(x_point, expected):
+def _ground_under(x_point: float, ground_guess: float) -> float:
+    """Solve the step-ground complementarity for a fixed point; return its ground."""
     ahead, behind, ground = ca.SX.sym("a"), ca.SX.sym("b"), ca.SX.sym("h")
     split, products = contacts.step_ground(x_point, 1.2, 0.36, 0.0, ahead, behind, ground)
     sol = _solve(
@@ -154,26 +154,20 @@ def test_step_ground_picks_the_level_under_the_point(x_point, expected):
         [10, 10, 0.36],
         [0],
         [0],
-        [0.1, 0.1, 0.18],
+        [0.1, 0.1, ground_guess],
     )
-    assert sol[2] == pytest.approx(expected, abs=1e-6)
+    return float(sol[2])
+
+
+@pytest.mark.parametrize("x_point,expected", [(0.5, 0.36), (1.19, 0.36), (1.21, 0.0), (2.0, 0.0)])
+def test_step_ground_picks_the_level_under_the_point(x_point, expected):
+    assert _ground_under(x_point, 0.18) == pytest.approx(expected, abs=1e-6)
 
 
 def test_step_edge_is_unambiguous():
     """Exactly at the edge the ground is one level or the other, never in between."""
-    ahead, behind, ground = ca.SX.sym("a"), ca.SX.sym("b"), ca.SX.sym("h")
-    split, products = contacts.step_ground(1.2, 1.2, 0.36, 0.0, ahead, behind, ground)
-    sol = _solve(
-        ca.vertcat(ahead, behind, ground),
-        sum(products),
-        split,
-        [0, 0, 0],
-        [10, 10, 0.36],
-        [0],
-        [0],
-        [0.0, 0.0, 0.2],
-    )
-    assert min(abs(sol[2]), abs(sol[2] - 0.36)) < 1e-6
+    level = _ground_under(1.2, 0.2)
+    assert min(abs(level), abs(level - 0.36)) < 1e-6
 
 
 def test_impact_reverses_normal_velocity_with_restitution_through_mass_matrix():

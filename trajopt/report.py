@@ -22,14 +22,6 @@ from ollie_env import metrics  # noqa: E402
 from ollie_env.literature import citation, grf_bands  # noqa: E402
 from ollie_env.reference import ReferenceMotion  # noqa: E402
 
-RIDER_LINKS = (
-    "torso",
-    "pelvis",
-    "back_upper_leg",
-    "back_lower_leg",
-    "front_upper_leg",
-    "front_lower_leg",
-)
 FORCE_SCALE = 0.08  # m of arrow per BW
 
 
