@@ -1,0 +1,282 @@
+"""Headless pymunk simulator of the board and rider, built from SkaterParams.
+
+The same bodies, masses and inertias as the optimiser's model; hinges at the
+torso and hips; each lower leg slides along its upper leg (a groove joint
+whose ends are the extension limits, i.e. the hard stops) with a gear joint
+keeping the two links parallel. Contacts carry the optimiser's meaning:
+
+- wheels: frictionless and inelastic against the ground;
+- tail and nose (the deck's ends): elastic (the model's restitution) and
+  frictionless against the ground;
+- feet: frictional (the model's mu) and inelastic against the deck, free to
+  leave it and land anywhere on it;
+- the step of OD/OU: real geometry (two levels and a vertical face).
+
+The world frame is the model's: x forward, y up. Efforts are in SI units and
+in ``U_NAMES`` order. A fixed physics step with a fixed number of substeps per
+control step keeps runs deterministic: the same inputs give bit-identical
+results.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from .model import BODY_NAMES, NQ, SkaterParams
+
+WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
+FOOT_RADIUS = 0.01  # m
+DECK_RADIUS = 0.005  # m, half the deck's collision thickness
+_GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
+
+
+@dataclass(frozen=True)
+class Ground:
+    """Flat ground at y = 0, or a step of ``height`` with its edge at ``edge_x``."""
+
+    height: float = 0.0
+    edge_x: float = 1.2
+    step_down: bool = True
+
+    @classmethod
+    def from_settings(cls, settings: dict) -> Ground:
+        return cls(
+            float(settings.get("step_height", 0.0)),
+            float(settings.get("step_edge_x", 1.2)),
+            bool(settings.get("step_down", True)),
+        )
+
+    def levels(self) -> tuple[float, float]:
+        if self.height <= 0:
+            return 0.0, 0.0
+        return (self.height, 0.0) if self.step_down else (0.0, self.height)
+
+    def height_at(self, x: np.ndarray) -> np.ndarray:
+        before, after = self.levels()
+        return np.where(np.asarray(x) < self.edge_x, before, after)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Control and physics rates (``substeps`` physics steps per control step)."""
+
+    control_dt: float = 0.01  # s
+    substeps: int = 20
+    iterations: int = 60  # pymunk solver iterations per physics step
+
+    @property
+    def physics_dt(self) -> float:
+        return self.control_dt / self.substeps
+
+
+class OllieSim:
+    """The skater and board in a pymunk space."""
+
+    def __init__(
+        self,
+        params: SkaterParams | None = None,
+        ground: Ground | None = None,
+        config: SimConfig | None = None,
+    ):
+        self.params = params or SkaterParams()
+        self.ground = ground or Ground()
+        self.config = config or SimConfig()
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, -self.params.gravity)
+        self.space.iterations = self.config.iterations
+        self.time = 0.0
+        self.effort = np.zeros(5)
+        self._build_ground()
+        self._build_bodies()
+        self._build_joints()
+
+    # ------------------------------------------------------------------ build
+    def _build_ground(self) -> None:
+        before, after = self.ground.levels()
+        static = self.space.static_body
+        e, far = self.ground.edge_x, 100.0
+        segments = [((-far, before), (e, before)), ((e, after), (far, after))]
+        if before != after:
+            segments.append(((e, before), (e, after)))
+        for a, b in segments:
+            seg = pymunk.Segment(static, a, b, 0.0)
+            seg.elasticity, seg.friction = 1.0, 0.0
+            seg.filter = pymunk.ShapeFilter(categories=_GROUND, mask=_BOARD)
+            self.space.add(seg)
+
+    def _build_bodies(self) -> None:
+        p = self.params
+        self.bodies: dict[str, pymunk.Body] = {}
+        for name, mass, inertia in zip(BODY_NAMES, p.body_masses(), p.body_inertias()):
+            body = pymunk.Body(mass, inertia)
+            self.bodies[name] = body
+            self.space.add(body)
+        board = self.bodies["board"]
+        half = p.deck_length / 2
+        deck = pymunk.Segment(board, (-half, 0.0), (half, 0.0), DECK_RADIUS)
+        # the deck's ends are the tail and nose: elastic against the ground;
+        # the feet see its friction (pymunk multiplies the two shapes' values)
+        deck.elasticity, deck.friction = p.tail_restitution, 1.0
+        deck.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND | _FOOT)
+        self.deck = deck
+        self.wheels = []
+        for x in (-p.wheelbase / 2, p.wheelbase / 2):
+            wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
+            wheel.elasticity, wheel.friction = 0.0, 0.0
+            wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
+            self.wheels.append(wheel)
+        self.space.add(deck, *self.wheels)
+        self.feet = []
+        for name in ("back_lower_leg", "front_lower_leg"):
+            foot = pymunk.Circle(
+                self.bodies[name], FOOT_RADIUS, (p.lower_leg_length / 2 - FOOT_RADIUS, 0.0)
+            )
+            foot.elasticity, foot.friction = 0.0, p.foot_friction
+            foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_BOARD)
+            self.feet.append(foot)
+            self.space.add(foot)
+
+    def _build_joints(self) -> None:
+        p, b = self.params, self.bodies
+        half_pelvis = p.pelvis_length / 2
+        joints = [pymunk.PivotJoint(b["pelvis"], b["torso"], (0, 0), (-p.torso_length / 2, 0))]
+        for side, sign in (("back", -1), ("front", 1)):
+            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
+            joints.append(
+                pymunk.PivotJoint(
+                    b["pelvis"], upper, (sign * half_pelvis, 0), (-p.upper_leg_length / 2, 0)
+                )
+            )
+            # the lower link's centre slides along the upper link's axis; the
+            # groove's ends are the extension limits (hard stops)
+            start = -p.upper_leg_length / 2 + p.lower_leg_length / 2
+            joints.append(
+                pymunk.GrooveJoint(
+                    upper, lower, (start, 0), (start + p.leg_extension_max, 0), (0, 0)
+                )
+            )
+            joints.append(pymunk.GearJoint(upper, lower, 0.0, 1.0))
+        for joint in joints:
+            joint.collide_bodies = False
+        self.space.add(*joints)
+
+    # ------------------------------------------------------------------ state
+    def set_body_state(
+        self, pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
+    ) -> None:
+        """Set every body's centre-of-mass state (``BODY_NAMES`` order, SI, world frame)."""
+        for i, name in enumerate(BODY_NAMES):
+            body = self.bodies[name]
+            body.position = tuple(map(float, pos[i]))
+            body.angle = float(angle[i])
+            body.velocity = tuple(map(float, vel[i]))
+            body.angular_velocity = float(omega[i])
+            self.space.reindex_shapes_for_body(body)
+
+    def set_state_from_reference(self, ref, node: int) -> None:
+        """Start from a reference node (positions and velocities of every body)."""
+        order = [ref.body(name) for name in BODY_NAMES]
+        self.set_body_state(
+            ref["body_pos"][node, order],
+            ref["body_angle"][node, order],
+            ref["body_vel"][node, order],
+            ref["body_omega"][node, order],
+        )
+        self.time = float(ref["t"][node])
+
+    def body_state(self) -> dict[str, np.ndarray]:
+        bodies = [self.bodies[n] for n in BODY_NAMES]
+        return {
+            "pos": np.array([tuple(b.position) for b in bodies]),
+            "angle": np.array([b.angle for b in bodies]),
+            "vel": np.array([tuple(b.velocity) for b in bodies]),
+            "omega": np.array([b.angular_velocity for b in bodies]),
+        }
+
+    def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
+        """Generalised coordinates ``q`` and rates ``dq`` (model order) of the current state."""
+        p, b = self.params, self.bodies
+        q, dq = np.zeros(NQ), np.zeros(NQ)
+        board, pelvis, torso = b["board"], b["pelvis"], b["torso"]
+        q[0:3] = [*board.position, board.angle]
+        dq[0:3] = [*board.velocity, board.angular_velocity]
+        q[3:6] = [*pelvis.position, pelvis.angle]
+        dq[3:6] = [*pelvis.velocity, pelvis.angular_velocity]
+        q[6] = torso.angle - pelvis.angle
+        dq[6] = torso.angular_velocity - pelvis.angular_velocity
+        for (i_angle, i_ext), side, sign in (((7, 8), "back", -1), ((9, 10), "front", 1)):
+            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
+            q[i_angle] = upper.angle - pelvis.angle + np.pi / 2
+            dq[i_angle] = upper.angular_velocity - pelvis.angular_velocity
+            hip = pelvis.local_to_world((sign * p.pelvis_length / 2, 0))
+            axis = np.array([np.cos(upper.angle), np.sin(upper.angle)])
+            rel = np.array(lower.position) - np.array(hip)
+            q[i_ext] = float(rel @ axis) - p.lower_leg_length / 2
+            hip_vel = np.array(pelvis.velocity_at_world_point(hip))
+            dq[i_ext] = float(
+                (np.array(lower.velocity) - hip_vel) @ axis
+                + rel @ (upper.angular_velocity * np.array([-axis[1], axis[0]]))
+            )
+        return q, dq
+
+    # ---------------------------------------------------------------- actuate
+    def _apply_effort(self, u: np.ndarray) -> None:
+        b = self.bodies
+        tau_t, tau_b, f_b, tau_f, f_f = (float(v) for v in u)
+        b["torso"].torque += tau_t
+        b["pelvis"].torque -= tau_t
+        for side, tau, force in (("back", tau_b, f_b), ("front", tau_f, f_f)):
+            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
+            upper.torque += tau
+            b["pelvis"].torque -= tau
+            axis = (np.cos(upper.angle), np.sin(upper.angle))
+            point = lower.position
+            lower.apply_force_at_world_point((force * axis[0], force * axis[1]), point)
+            upper.apply_force_at_world_point((-force * axis[0], -force * axis[1]), point)
+
+    def step(self, u: np.ndarray, duration: float | None = None) -> None:
+        """Advance one control step with constant efforts ``u`` (SI, ``U_NAMES`` order).
+
+        ``duration`` overrides the control step [s] (a reference's nodes are not
+        evenly spaced); the number of substeps stays ``config.substeps``.
+        """
+        lo, hi = self.params.effort_bounds()
+        self.effort = np.clip(np.asarray(u, dtype=float), lo, hi)
+        duration = self.config.control_dt if duration is None else float(duration)
+        dt = duration / self.config.substeps
+        for _ in range(self.config.substeps):
+            self._apply_effort(self.effort)
+            self.space.step(dt)
+        self.time += duration
+
+    # --------------------------------------------------------------- contacts
+    def touching(self) -> dict[str, bool]:
+        """Which contacts touch now: wheels and the deck on the ground, feet on the deck."""
+        out = {}
+        for name, shape, other in (
+            ("back_wheel", self.wheels[0], _GROUND),
+            ("front_wheel", self.wheels[1], _GROUND),
+            ("deck_on_ground", self.deck, _GROUND),
+            ("back_foot", self.feet[0], _BOARD),
+            ("front_foot", self.feet[1], _BOARD),
+        ):
+            hits = self.space.shape_query(shape)
+            out[name] = any(
+                h.shape is not None
+                and h.shape.filter.categories & other
+                and h.contact_point_set.points
+                for h in hits
+            )
+        return out
+
+    def wheel_heights(self) -> np.ndarray:
+        """Height of each wheel's contact point above the ground beneath it [m]."""
+        out = []
+        for wheel in self.wheels:
+            centre = wheel.body.local_to_world(wheel.offset)
+            bottom = np.array([centre[0], centre[1] - WHEEL_RADIUS])
+            out.append(bottom[1] - float(self.ground.height_at(bottom[0])))
+        return np.array(out)

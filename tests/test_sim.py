@@ -1,0 +1,116 @@
+"""The pymunk simulator against the optimiser's model."""
+
+import numpy as np
+import pytest
+
+from ollie_env import kinematics as kin
+from ollie_env.model import SkaterParams
+from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from ollie_env.sim import Ground, OllieSim, SimConfig
+from trajopt.dynamics import forward_dynamics
+
+P = SkaterParams()
+
+
+@pytest.fixture(scope="module")
+def so():
+    return ReferenceMotion.load(shipped_reference_path("SO"))
+
+
+def _place(sim, q, dq):
+    k = kin.evaluate(P, q[None], dq[None])
+    sim.set_body_state(k["pos"][0], k["ang"][0], k["vel"][0], k["omega"][0])
+
+
+def test_state_round_trips_through_generalised_coordinates(so):
+    sim = OllieSim()
+    for node in (0, 25, so.nodes - 1):
+        sim.set_state_from_reference(so, node)
+        q, dq = sim.coordinates()
+        assert np.allclose(q, so["q"][node], atol=1e-12)
+        assert np.allclose(dq, so["dq"][node], atol=1e-9)
+
+
+def test_accelerations_match_the_casadi_equations_of_motion(so):
+    q, dq = so["q"][30].copy(), so["dq"][30].copy()
+    q[1] += 5.0  # board far above the rider's feet: no contact anywhere
+    u = np.array([100.0, -80.0, 500.0, 60.0, -300.0])
+    ddq = forward_dynamics(P, q, dq, u=u)
+    expected = kin.evaluate(P, q[None], dq[None], ddq[None])
+    dt = 1e-5
+    sim = OllieSim(P, Ground(), SimConfig(control_dt=dt, substeps=1, iterations=200))
+    _place(sim, q, dq)
+    sim.step(u)
+    state = sim.body_state()
+    acc = (state["vel"] - expected["vel"][0]) / dt
+    alpha = (state["omega"] - expected["omega"][0]) / dt
+    for i in range(1, 7):  # rider bodies
+        ref_acc = expected["acc"][0, i]
+        assert np.linalg.norm(acc[i] - ref_acc) <= 0.02 * np.linalg.norm(ref_acc)
+        assert abs(alpha[i] - expected["alpha"][0, i]) <= 0.02 * abs(expected["alpha"][0, i]) + 1e-6
+
+
+def test_replay_is_bit_identical(so):
+    runs = []
+    for _ in range(2):
+        sim = OllieSim(ground=Ground.from_settings(so.meta["settings"]))
+        sim.set_state_from_reference(so, 0)
+        for n in range(15):
+            sim.step(so["u"][n], so["t"][n + 1] - so["t"][n])
+        runs.append(sim.body_state())
+    for key in runs[0]:
+        assert np.array_equal(runs[0][key], runs[1][key])
+
+
+def _board_only(theta: float, height: float):
+    """A board above flat ground; the rider parked far away, out of reach."""
+    sim = OllieSim(config=SimConfig(control_dt=0.002, substeps=10))
+    q = np.array([0.225, height, theta, 20.0, 5.0, 0.0, np.pi / 2, 0.0, 0.3, 0.0, 0.3])
+    _place(sim, q, np.zeros(11))
+    return sim
+
+
+def test_board_dropped_on_its_wheels_does_not_bounce():
+    sim = _board_only(0.0, P.ground_clearance + 0.1)
+    heights, landed = [], False
+    for _ in range(200):
+        sim.step(np.zeros(5))
+        h = sim.wheel_heights().min()
+        landed = landed or h < 1e-3
+        if landed:
+            heights.append(h)
+    assert landed
+    assert max(heights) < 2e-3  # it stays down
+    assert abs(sim.bodies["board"].velocity.y) < 1e-2
+
+
+def test_tail_strike_bounces_with_the_restitution():
+    sim = _board_only(np.radians(40), 0.5)
+    board = sim.bodies["board"]
+    half = P.deck_length / 2
+
+    def tail_vy():
+        return board.velocity_at_local_point((-half, 0)).y
+
+    before = None
+    for _ in range(400):
+        v = tail_vy()
+        sim.step(np.zeros(5))
+        if v < 0 < tail_vy():  # the tail's vertical velocity reversed: it struck
+            before, after = v, tail_vy()
+            break
+    assert before is not None and before < -1.0
+    assert after / -before == pytest.approx(P.tail_restitution, rel=0.1)
+
+
+def test_contact_materials_carry_the_model_numbers():
+    sim = OllieSim()
+    ground = [s for s in sim.space.shapes if s.body is sim.space.static_body]
+    for foot in sim.feet:
+        assert foot.friction * sim.deck.friction == pytest.approx(P.foot_friction)
+        assert foot.elasticity * sim.deck.elasticity == 0.0  # feet land inelastically
+    for g in ground:
+        assert sim.deck.elasticity * g.elasticity == pytest.approx(P.tail_restitution)
+        assert sim.deck.friction * g.friction == 0.0  # frictionless tail
+        for wheel in sim.wheels:
+            assert wheel.elasticity * g.elasticity == 0.0 and wheel.friction * g.friction == 0.0
