@@ -49,8 +49,15 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--figures", type=Path, help="also write figures to this folder")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
 
-    check = sub.add_parser("audit", help="re-check reference files against the model")
+    audit_cmd = sub.add_parser("audit", help="re-check reference files against the model")
+    audit_cmd.add_argument("references", nargs="+", type=Path)
+
+    check = sub.add_parser("check", help="replay references in the pymunk simulator")
     check.add_argument("references", nargs="+", type=Path)
+    check.add_argument("--hinge-kp", type=float, default=300.0)
+    check.add_argument("--hinge-kd", type=float, default=30.0)
+    check.add_argument("--leg-kp", type=float, default=3000.0)
+    check.add_argument("--leg-kd", type=float, default=300.0)
 
     report = sub.add_parser("report", help="figures and a summary for reference files")
     report.add_argument("references", nargs="+", type=Path)
@@ -69,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_audit(args)
         if args.command == "report":
             return cmd_report(args)
+        if args.command == "check":
+            return cmd_check(args)
     except (ValueError, KeyError, FileNotFoundError, ReferenceError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {message}", file=sys.stderr)
@@ -168,6 +177,23 @@ def cmd_audit(args: argparse.Namespace) -> int:
             print(f"  {key:20s} {value:.2e}{mark}")
         worst = max(worst, 0 if result.passed else 1)
     return worst
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from ollie_env.replay import TrackingGains
+
+    from .check import check_reference, format_rows
+
+    gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd)
+    failed = False
+    for path in args.references:
+        rows = check_reference(ReferenceMotion.load(path), gains)
+        print(format_rows(str(path), rows))
+        failed = failed or not rows[-1].meets_targets
+    print(
+        "targets (tracking): board RMS <= 3 cm, every contact event within 2 nodes, ollie succeeded"
+    )
+    return 1 if failed else 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -1,0 +1,119 @@
+"""Replay a reference in the pymunk simulator: open loop or with PD tracking.
+
+Open loop applies the optimiser's efforts alone. Tracking adds a PD law on the
+rider's joint coordinates around the reference (torso, hips, leg extensions).
+Both start from the reference's first node and step node by node with the
+reference's own step lengths.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kinematics as kin
+from .model import BODY_NAMES, JOINT_DOFS, U_IS_FORCE, SkaterParams
+from .reference import ReferenceMotion
+from .sim import Ground, OllieSim, SimConfig
+
+CONTACT_TOL = 2e-3  # m: a gap below this counts as touching in the replay
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """PD gains on the joint coordinates: hinges [N*m/rad, N*m*s/rad], legs [N/m, N*s/m]."""
+
+    hinge_kp: float = 300.0
+    hinge_kd: float = 30.0
+    leg_kp: float = 3000.0
+    leg_kd: float = 300.0
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        kp = np.array([self.leg_kp if f else self.hinge_kp for f in U_IS_FORCE])
+        kd = np.array([self.leg_kd if f else self.hinge_kd for f in U_IS_FORCE])
+        return kp, kd
+
+
+@dataclass
+class Replay:
+    """What the simulator did, node by node (same nodes as the reference)."""
+
+    q: np.ndarray  # (N, 11)
+    body_pos: np.ndarray  # (N, B, 2)
+    wheel_gap: np.ndarray  # (N, 2)
+    tail_gap: np.ndarray  # (N,)
+    foot_gap: np.ndarray  # (N, 2) height of each foot above the deck
+    u: np.ndarray  # (N, 5) applied efforts
+
+
+def replay(
+    ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
+) -> Replay:
+    """Replay ``ref``; ``gains=None`` is open loop."""
+    p = SkaterParams.from_dict(ref.meta["params"])
+    ground = Ground.from_settings(ref.meta.get("settings", {}))
+    sim = OllieSim(p, ground, config or SimConfig())
+    sim.set_state_from_reference(ref, 0)
+    n = ref.nodes
+    q_all = np.zeros((n, 11))
+    pos = np.zeros((n, len(BODY_NAMES), 2))
+    applied = np.zeros((n, 5))
+    joints = list(JOINT_DOFS)
+    kp, kd = gains.arrays() if gains is not None else (np.zeros(5), np.zeros(5))
+    for k in range(n):
+        q, dq = sim.coordinates()
+        q_all[k], pos[k] = q, sim.body_state()["pos"]
+        if k == n - 1:
+            break
+        u = (
+            ref["u"][k]
+            + kp * (ref["q"][k, joints] - q[joints])
+            + kd * (ref["dq"][k, joints] - dq[joints])
+        )
+        sim.step(u, ref["t"][k + 1] - ref["t"][k])
+        applied[k] = sim.effort
+    geo = kin.evaluate(p, q_all)
+    ground_pts = geo["ground"]  # (N, 4, 2)
+    gaps = ground_pts[:, :, 1] - ground.height_at(ground_pts[:, :, 0])
+    return Replay(q_all, pos, gaps[:, :2], gaps[:, 2], geo["feet_deck"][:, :, 1], applied)
+
+
+def contact_events(touching: np.ndarray) -> list[tuple[int, str]]:
+    """(node, 'leaves'/'touches') for every change of a boolean contact series."""
+    events = []
+    for k in range(1, len(touching)):
+        if touching[k] != touching[k - 1]:
+            events.append((k, "touches" if touching[k] else "leaves"))
+    return events
+
+
+def event_errors(ref_touch: np.ndarray, sim_touch: np.ndarray) -> list[int | None]:
+    """For each reference event, how many nodes the replay's matching event is off.
+
+    None where the replay has no event of the same kind.
+    """
+    sim_events = contact_events(sim_touch)
+    out: list[int | None] = []
+    for node, kind in contact_events(ref_touch):
+        same = [abs(node - k) for k, what in sim_events if what == kind]
+        out.append(min(same) if same else None)
+    return out
+
+
+def reference_touching(ref: ReferenceMotion) -> dict[str, np.ndarray]:
+    gap = ref["contact_gap"]
+    return {
+        name: gap[:, ref.contact(name)] < CONTACT_TOL
+        for name in ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
+    }
+
+
+def replay_touching(run: Replay) -> dict[str, np.ndarray]:
+    return {
+        "back_wheel": run.wheel_gap[:, 0] < CONTACT_TOL,
+        "front_wheel": run.wheel_gap[:, 1] < CONTACT_TOL,
+        "tail": run.tail_gap < CONTACT_TOL,
+        "back_foot": run.foot_gap[:, 0] < CONTACT_TOL,
+        "front_foot": run.foot_gap[:, 1] < CONTACT_TOL,
+    }

@@ -1,0 +1,84 @@
+"""``python -m trajopt check``: does a reference hold up in the forward simulator?"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ollie_env import metrics
+from ollie_env.model import JOINT_DOFS
+from ollie_env.reference import ReferenceMotion
+from ollie_env.replay import (
+    Replay,
+    TrackingGains,
+    event_errors,
+    reference_touching,
+    replay,
+    replay_touching,
+)
+
+BOARD_RMS_TARGET = 0.03  # m
+EVENT_TARGET = 2  # nodes
+HEIGHT_FRACTION = 0.5  # of the reference's peak wheel height
+
+
+@dataclass
+class CheckRow:
+    mode: str
+    board_rms: float
+    board_max: float
+    joint_rms: float
+    worst_event: float  # nodes; inf when an event is missing
+    peak_height_ratio: float
+    success: bool
+
+    @property
+    def meets_targets(self) -> bool:
+        return (
+            self.board_rms <= BOARD_RMS_TARGET and self.worst_event <= EVENT_TARGET and self.success
+        )
+
+
+def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
+    board = ref.body("board")
+    err = np.linalg.norm(run.body_pos[:, 0] - ref["body_pos"][:, board], axis=1)
+    joints = list(JOINT_DOFS)
+    joint_rms = float(np.sqrt(np.mean((run.q[:, joints] - ref["q"][:, joints]) ** 2)))
+    ref_touch, sim_touch = reference_touching(ref), replay_touching(run)
+    errors = [e for name in ref_touch for e in event_errors(ref_touch[name], sim_touch[name])]
+    worst = float("inf") if any(e is None for e in errors) else float(max(errors, default=0))
+    sim_peak = float(np.max(np.min(run.wheel_gap, axis=1)))
+    ratio = sim_peak / max(metrics.peak_wheel_height(ref), 1e-9)
+    airborne = bool(np.any(np.all(run.wheel_gap > 2e-3, axis=1)))
+    landed = bool(np.all(run.wheel_gap[-1] < 5e-3))
+    torso = run.q[-1, 5] + run.q[-1, 6]
+    upright = abs(torso - np.pi / 2) < np.radians(30)
+    on_board = bool(np.all(np.abs(run.foot_gap[-1]) < 0.02))
+    success = airborne and ratio >= HEIGHT_FRACTION and landed and upright and on_board
+    return CheckRow(
+        mode, float(np.sqrt(np.mean(err**2))), float(err.max()), joint_rms, worst, ratio, success
+    )
+
+
+def check_reference(ref: ReferenceMotion, gains: TrackingGains | None = None) -> list[CheckRow]:
+    return [
+        evaluate(ref, replay(ref, None), "open loop"),
+        evaluate(ref, replay(ref, gains or TrackingGains()), "tracking"),
+    ]
+
+
+def format_rows(name: str, rows: list[CheckRow]) -> str:
+    lines = [
+        f"{name}",
+        f"  {'mode':10s} {'board RMS':>10s} {'board max':>10s} "
+        f"{'joint RMS':>10s} {'events':>7s} {'height':>7s}  ollie",
+    ]
+    for r in rows:
+        events = "missing" if np.isinf(r.worst_event) else f"{r.worst_event:.0f}"
+        lines.append(
+            f"  {r.mode:10s} {r.board_rms:9.3f}m {r.board_max:9.3f}m {r.joint_rms:10.3f} "
+            f"{events:>7s} {r.peak_height_ratio:6.0%}  "
+            f"{'yes' if r.success else 'no'}"
+        )
+    return "\n".join(lines)
