@@ -22,8 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from trajopt.export import reference_from_values  # noqa: E402
-from trajopt.facts import check_facts  # noqa: E402
+from trajopt.export import solution_reference  # noqa: E402
 from trajopt.settings import MANOEUVRES, build_settings  # noqa: E402
 from trajopt.solve import solve_cold  # noqa: E402
 
@@ -34,13 +33,12 @@ def run_one(job: tuple[str, int | None, int]) -> dict:
     start = time.perf_counter()
     result = solve_cold(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
-    ref = reference_from_values(params, settings, result.values, {})
-    facts_hold = all(f.holds for f in check_facts(ref, settings))
+    ref = solution_reference(params, settings, result)
     evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
     return {
         "manoeuvre": manoeuvre,
         "seed": seed,
-        "solved": bool(result.solved and facts_hold),
+        "solved": bool(ref.meta["solver"]["solved"]),
         "status": result.status,
         "J_P": result.objective["J_P"],
         "iterations": result.iterations,

@@ -86,8 +86,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .export import reference_from_values
-    from .facts import check_facts
+    from .export import solution_reference
     from .solve import WARM_STAGES, solve, solve_cold
     from .warm_start import guess_from_reference
 
@@ -108,28 +107,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
         result = solve(params, settings, guess=guess, stages=WARM_STAGES, printer=printer)
     else:
         result = solve_cold(params, settings, seed=args.seed, printer=printer)
-    stats = {
-        "status": result.status,
-        "success": result.success,
-        "iterations": result.iterations,
-        "wall_time_s": round(result.wall_time, 3),
-        "J_F": result.objective["J_F"],
-        "J_tau": result.objective["J_tau"],
-        "J_P": result.objective["J_P"],
-        "max_complementarity": result.max_complementarity,
-        "max_constraint_violation": result.max_violation,
-        "stages": result.stage_log,
-        "tail_impulse": result.extras.get("tail_impulse", 0.0),
-        "ipopt": {"linear_solver": "mumps", "tol": 1e-8},
-        "contact_sequence": result.contact_sequence,
-        "warm_start": str(args.warm_start) if args.warm_start else None,
-        "seed": args.seed,
-    }
-    ref = reference_from_values(params, settings, result.values, stats)
-    facts = check_facts(ref, settings)
-    solved = result.solved and all(f.holds for f in facts)
-    ref.meta["solver"]["facts"] = {f.name: f.holds for f in facts}
-    ref.meta["solver"]["solved"] = solved
+    ref = solution_reference(
+        params,
+        settings,
+        result,
+        warm_start=str(args.warm_start) if args.warm_start else None,
+        seed=args.seed,
+    )
+    solved = ref.meta["solver"]["solved"]
+    facts = ref.meta["solver"]["facts"]
+    details = ref.meta["solver"]["fact_details"]
     print(
         f"\n{settings.manoeuvre}: {'SOLVED' if solved else 'NOT SOLVED'}  "
         f"({result.status}, {result.iterations} iterations, {result.wall_time:.1f} s)"
@@ -143,8 +130,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         f"  peak wheel height {metrics.peak_wheel_height(ref):.3f} m, "
         f"airtime {metrics.airtime(ref):.3f} s"
     )
-    for fact in facts:
-        print(f"  [{'x' if fact.holds else ' '}] {fact.name}: {fact.detail}")
+    for name, holds in facts.items():
+        print(f"  [{'x' if holds else ' '}] {name}: {details[name]}")
     if not solved:
         failed = args.out.with_suffix(".failed.npz")
         ref.save(failed)

@@ -121,3 +121,35 @@ def reference_from_values(
 def _spin_velocity(omega: np.ndarray, rel: np.ndarray) -> np.ndarray:
     """Velocity ``omega x rel`` of points rigidly attached to a spinning body."""
     return np.column_stack([-omega * rel[:, 1], omega * rel[:, 0]])
+
+
+def solution_reference(p: SkaterParams, s: ProblemSettings, result, **extra) -> ReferenceMotion:
+    """The reference of a :class:`trajopt.solve.SolveResult`, with its statistics and facts.
+
+    ``meta.solver.solved`` is True when IPOPT succeeded, J_P is below tolerance
+    and every fact of the manoeuvre holds.
+    """
+    from .facts import check_facts
+
+    stats = {
+        "status": result.status,
+        "success": result.success,
+        "iterations": result.iterations,
+        "wall_time_s": round(result.wall_time, 3),
+        "J_F": result.objective["J_F"],
+        "J_tau": result.objective["J_tau"],
+        "J_P": result.objective["J_P"],
+        "max_complementarity": result.max_complementarity,
+        "max_constraint_violation": result.max_violation,
+        "stages": result.stage_log,
+        "tail_impulse": result.extras.get("tail_impulse", 0.0),
+        "contact_sequence": result.contact_sequence,
+        "ipopt": {"linear_solver": "mumps", "tol": 1e-8},
+        **extra,
+    }
+    ref = reference_from_values(p, s, result.values, stats)
+    facts = check_facts(ref, s)
+    ref.meta["solver"]["facts"] = {f.name: f.holds for f in facts}
+    ref.meta["solver"]["fact_details"] = {f.name: f.detail for f in facts}
+    ref.meta["solver"]["solved"] = bool(result.solved and all(f.holds for f in facts))
+    return ref
