@@ -114,3 +114,36 @@ def test_contact_materials_carry_the_model_numbers():
         assert sim.deck.friction * g.friction == 0.0  # frictionless tail
         for wheel in sim.wheels:
             assert wheel.elasticity * g.elasticity == 0.0 and wheel.friction * g.friction == 0.0
+
+
+@pytest.mark.parametrize("push_ratio,slides", [(0.6, False), (1.3, True)])
+def test_foot_on_deck_sticks_below_mu_n_and_slides_above(push_ratio, slides):
+    """A foot with the simulator's materials on a deck, pushed sideways by push_ratio*mu*N."""
+    import pymunk
+
+    sim = OllieSim()
+    space = pymunk.Space()
+    space.gravity = (0, -P.gravity)
+    space.iterations = sim.config.iterations
+    deck = pymunk.Segment(space.static_body, (-1, 0), (1, 0), 0.0)
+    deck.friction, deck.elasticity = sim.deck.friction, 0.0
+    mass = 7.3
+    foot_body = pymunk.Body(mass, pymunk.moment_for_circle(mass, 0, 0.01))
+    foot_body.position = (0, 0.01)
+    foot = pymunk.Circle(foot_body, 0.01)
+    foot.friction, foot.elasticity = sim.feet[0].friction, 0.0
+    space.add(deck, foot_body, foot)
+    for _ in range(50):  # settle
+        space.step(1e-3)
+    push = push_ratio * P.foot_friction * mass * P.gravity
+    for _ in range(200):
+        foot_body.apply_force_at_local_point((push, 0))
+        foot_body.torque = 0
+        foot_body.angular_velocity = 0  # a sole does not roll
+        space.step(1e-3)
+    speed = foot_body.velocity.x
+    if slides:
+        expected = (push - P.foot_friction * mass * P.gravity) / mass * 0.2
+        assert speed == pytest.approx(expected, rel=0.05)
+    else:  # pymunk's iterative friction creeps a little; sliding would reach 0.3 m/s
+        assert abs(speed) < 0.02
