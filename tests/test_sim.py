@@ -145,5 +145,5 @@ def test_foot_on_deck_sticks_below_mu_n_and_slides_above(push_ratio, slides):
     if slides:
         expected = (push - P.foot_friction * mass * P.gravity) / mass * 0.2
         assert speed == pytest.approx(expected, rel=0.05)
-    else:  # pymunk's iterative friction creeps a little; sliding would reach 0.3 m/s
+    else:  # pymunk's iterative friction creeps a little; sliding would reach 0.46 m/s
         assert abs(speed) < 0.02
