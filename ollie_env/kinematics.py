@@ -21,8 +21,6 @@ import numpy as np
 
 from .model import BODY_NAMES, NQ, SkaterParams
 
-Vec = ca.SX  # 2-vectors are column SX/MX expressions
-
 
 def _unit(angle):
     return ca.vertcat(ca.cos(angle), ca.sin(angle))

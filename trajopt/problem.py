@@ -226,7 +226,6 @@ def transcribe(
         gap = gy - ground
     else:
         gap = gy
-    prob.extra_outputs["ground_gap"] = gap
     C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
     wheel_gap_next = _next(gap[:2, :])
     C.at_least("foot_gap", above)
