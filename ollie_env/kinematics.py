@@ -203,3 +203,17 @@ def evaluate(
             arr = arr[..., 0]
         result[name] = arr
     return result
+
+
+def deck_axes_numeric(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Deck tangent ``e_s`` and normal ``n_s`` for board angles ``theta`` (N,): each (N, 2)."""
+    theta = np.asarray(theta, dtype=float)
+    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
+    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
+    return e_s, n_s
+
+
+def deck_components(theta: np.ndarray, vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tangential and normal deck-frame components of world vectors (N, K, 2): each (N, K)."""
+    e_s, n_s = deck_axes_numeric(theta)
+    return np.einsum("nj,nkj->nk", e_s, vectors), np.einsum("nj,nkj->nk", n_s, vectors)

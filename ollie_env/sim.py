@@ -25,38 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+from .ground import Ground
 from .model import BODY_NAMES, NQ, SkaterParams
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
-
-
-@dataclass(frozen=True)
-class Ground:
-    """Flat ground at y = 0, or a step of ``height`` with its edge at ``edge_x``."""
-
-    height: float = 0.0
-    edge_x: float = 1.2
-    step_down: bool = True
-
-    @classmethod
-    def from_settings(cls, settings: dict) -> Ground:
-        return cls(
-            float(settings.get("step_height", 0.0)),
-            float(settings.get("step_edge_x", 1.2)),
-            bool(settings.get("step_down", True)),
-        )
-
-    def levels(self) -> tuple[float, float]:
-        if self.height <= 0:
-            return 0.0, 0.0
-        return (self.height, 0.0) if self.step_down else (0.0, self.height)
-
-    def height_at(self, x: np.ndarray) -> np.ndarray:
-        before, after = self.levels()
-        return np.where(np.asarray(x) < self.edge_x, before, after)
 
 
 @dataclass(frozen=True)

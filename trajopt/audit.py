@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
 
@@ -59,12 +60,8 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     ci = {name: ref.contact(name) for name in ref["contact_names"]}
     force = ref["contact_force"]
     wheels = force[:, [ci["back_wheel"], ci["front_wheel"]], 1]
-    theta = q[:, 2]
-    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
-    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
     feet_idx = [ci["back_foot"], ci["front_foot"]]
-    f_t = np.einsum("nj,nkj->nk", e_s, force[:, feet_idx])
-    f_n = np.einsum("nj,nkj->nk", n_s, force[:, feet_idx])
+    f_t, f_n = kin.deck_components(q[:, 2], force[:, feet_idx])
     stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
     scale = eom_row_scale(p)
     feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet

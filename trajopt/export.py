@@ -6,10 +6,10 @@ import numpy as np
 
 import ollie_env
 from ollie_env import kinematics as kin
+from ollie_env.ground import Ground
 from ollie_env.model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES, U_NAMES, SkaterParams
 from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
 
-from .problem import ground_heights
 from .settings import ProblemSettings
 
 CONTACT_NAMES = GROUND_POINTS + FEET
@@ -22,12 +22,9 @@ def node_times(s: ProblemSettings, h: np.ndarray) -> np.ndarray:
 
 def ground_under(s: ProblemSettings, x: np.ndarray, solved: np.ndarray | None) -> np.ndarray:
     """Ground height [m] under points at ``x``; the optimizer's own value where given."""
-    if not s.has_step:
-        return np.zeros_like(x)
-    if solved is not None:
+    if solved is not None and s.has_step:
         return solved
-    before, after = ground_heights(s)
-    return np.where(x < s.step_edge_x, before, after)
+    return Ground.from_settings(s.to_dict()).height_at(x)
 
 
 def reference_from_values(
@@ -40,9 +37,7 @@ def reference_from_values(
     t = node_times(s, values["h"])
     n = q.shape[0]
     k = kin.evaluate(p, q, dq, ddq)
-    theta = q[:, 2]
-    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
-    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
+    e_s, n_s = kin.deck_axes_numeric(q[:, 2])
 
     points = np.concatenate([k["ground"], k["feet"]], axis=1)  # (N, 6, 2)
     normals = np.zeros_like(points)

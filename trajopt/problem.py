@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ollie_env import kinematics as kin
+from ollie_env.ground import Ground
 from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
 
 from . import contacts
@@ -114,9 +115,7 @@ class OllieProblem:
 
 def ground_heights(s: ProblemSettings) -> tuple[float, float]:
     """Ground height before and after the step edge [m]."""
-    if not s.has_step:
-        return 0.0, 0.0
-    return (s.step_height, 0.0) if s.step_down else (0.0, s.step_height)
+    return Ground.from_settings(s.to_dict()).levels()
 
 
 def transcribe(

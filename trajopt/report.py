@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ollie_env import kinematics as kin  # noqa: E402
 from ollie_env import metrics  # noqa: E402
 from ollie_env.literature import citation, grf_bands  # noqa: E402
 from ollie_env.reference import ReferenceMotion  # noqa: E402
@@ -206,14 +207,11 @@ def efforts_and_friction(ref: ReferenceMotion, path: Path) -> Path:
         ax.plot(t, ref["u"][:, j] / bw, label=name)
     axes[0].set_ylabel("torque [BW m]")
     axes[1].set_ylabel("leg force [BW]")
-    theta = ref["q"][:, 2]
-    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
-    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
     mu = _params(ref).get("foot_friction", 0.78)
-    for name, colour in (("back_foot", "tab:blue"), ("front_foot", "tab:orange")):
-        f = ref["contact_force"][:, ref.contact(name)] / bw
-        normal = np.einsum("nj,nj->n", f, n_s)
-        friction = np.einsum("nj,nj->n", f, e_s)
+    feet = [ref.contact("back_foot"), ref.contact("front_foot")]
+    frictions, normals = kin.deck_components(ref["q"][:, 2], ref["contact_force"][:, feet] / bw)
+    for j, (name, colour) in enumerate((("back_foot", "tab:blue"), ("front_foot", "tab:orange"))):
+        normal, friction = normals[:, j], frictions[:, j]
         axes[2].plot(t, normal, color=colour, label=f"{name} normal")
         axes[2].plot(t, friction, "--", color=colour, label=f"{name} friction")
         axes[2].fill_between(t, -mu * normal, mu * normal, color=colour, alpha=0.12)

@@ -17,10 +17,11 @@ import casadi as ca
 import numpy as np
 
 from ollie_env import kinematics as kin
+from ollie_env.ground import Ground
 from ollie_env.model import SkaterParams
 
 from .guess import initial_guess
-from .problem import OllieProblem, ground_heights, transcribe
+from .problem import OllieProblem, transcribe
 from .schedule import schedule_from_guess
 from .settings import ProblemSettings
 
@@ -215,10 +216,9 @@ def _resplit(prob: OllieProblem, x: np.ndarray) -> np.ndarray:
         # the ground under each point from its side of the edge (a scheduled
         # stage may have held an airborne point to the higher level instead)
         gx = kin.evaluate(prob.params, values["q"].T)["ground"][:, :, 0].T  # (4, N)
-        before, after = ground_heights(s)
         values["step_ahead"] = np.maximum(gx - s.step_edge_x, 0)
         values["step_behind"] = np.maximum(s.step_edge_x - gx, 0)
-        values["ground_height"] = np.where(gx > s.step_edge_x, after, before)
+        values["ground_height"] = Ground.from_settings(s.to_dict()).height_at(gx)
     return prob.variables.pack(values)
 
 

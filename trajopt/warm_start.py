@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
 
@@ -29,12 +30,8 @@ def guess_from_reference(
     ddq = ref.interpolate(times, "ddq")
     u = ref.interpolate(times, "u") / bw
     force = ref.interpolate(times, "contact_force")
-    theta = q[:, 2]
-    e_s = np.column_stack([np.cos(theta), np.sin(theta)])
-    n_s = np.column_stack([-np.sin(theta), np.cos(theta)])
     feet = [ref.contact("back_foot"), ref.contact("front_foot")]
-    f_t = np.einsum("nj,nkj->nk", e_s, force[:, feet]) / bw
-    f_n = np.einsum("nj,nkj->nk", n_s, force[:, feet]) / bw
+    f_t, f_n = (f / bw for f in kin.deck_components(q[:, 2], force[:, feet]))
     wheels = force[:, [ref.contact("back_wheel"), ref.contact("front_wheel")], 1] / bw
     slip = ref.interpolate(times, "contact_slip")[:, feet]
     guess = {
