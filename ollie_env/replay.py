@@ -13,26 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kinematics as kin
-from .model import BODY_NAMES, JOINT_DOFS, U_IS_FORCE, SkaterParams
+from .control import TrackingGains, pd_effort
+from .model import BODY_NAMES, JOINT_DOFS, SkaterParams
 from .reference import ReferenceMotion
-from .sim import Ground, OllieSim, SimConfig
+from .sim import DECK_RADIUS, Ground, OllieSim, SimConfig
 
 CONTACT_TOL = 2e-3  # m: a gap below this counts as touching in the replay
-
-
-@dataclass(frozen=True)
-class TrackingGains:
-    """PD gains on the joint coordinates: hinges [N*m/rad, N*m*s/rad], legs [N/m, N*s/m]."""
-
-    hinge_kp: float = 300.0
-    hinge_kd: float = 30.0
-    leg_kp: float = 3000.0
-    leg_kd: float = 300.0
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        kp = np.array([self.leg_kp if f else self.hinge_kp for f in U_IS_FORCE])
-        kd = np.array([self.leg_kd if f else self.hinge_kd for f in U_IS_FORCE])
-        return kp, kd
 
 
 @dataclass
@@ -66,10 +52,8 @@ def replay(
         q_all[k], pos[k] = q, sim.body_state()["pos"]
         if k == n - 1:
             break
-        u = (
-            ref["u"][k]
-            + kp * (ref["q"][k, joints] - q[joints])
-            + kd * (ref["dq"][k, joints] - dq[joints])
+        u = pd_effort(
+            ref["u"][k], ref["q"][k, joints], ref["dq"][k, joints], q[joints], dq[joints], kp, kd
         )
         sim.step(u, ref["t"][k + 1] - ref["t"][k])
         applied[k] = sim.effort
@@ -113,7 +97,8 @@ def replay_touching(run: Replay) -> dict[str, np.ndarray]:
     return {
         "back_wheel": run.wheel_gap[:, 0] < CONTACT_TOL,
         "front_wheel": run.wheel_gap[:, 1] < CONTACT_TOL,
-        "tail": run.tail_gap < CONTACT_TOL,
+        # the deck's collision surface sits DECK_RADIUS below the deck line
+        "tail": run.tail_gap < DECK_RADIUS + CONTACT_TOL,
         "back_foot": run.foot_gap[:, 0] < CONTACT_TOL,
         "front_foot": run.foot_gap[:, 1] < CONTACT_TOL,
     }

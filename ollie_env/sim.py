@@ -31,6 +31,7 @@ from .model import BODY_NAMES, NQ, SkaterParams
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
+COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
 
 
@@ -62,6 +63,9 @@ class OllieSim:
         self.space = pymunk.Space()
         self.space.gravity = (0.0, -self.params.gravity)
         self.space.iterations = self.config.iterations
+        # pymunk tolerates this much overlap uncorrected; its default (0.1) is
+        # meant for pixels and would be 10 cm here
+        self.space.collision_slop = COLLISION_SLOP
         self.time = 0.0
         self.effort = np.zeros(5)
         self._build_ground()
@@ -106,8 +110,13 @@ class OllieSim:
         self.space.add(deck, *self.wheels)
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):
+            # the circle reaches DECK_RADIUS past the foot, so that the foot
+            # point itself rests on the deck line when the circle rests on the
+            # deck's collision surface
             foot = pymunk.Circle(
-                self.bodies[name], FOOT_RADIUS, (p.lower_leg_length / 2 - FOOT_RADIUS, 0.0)
+                self.bodies[name],
+                FOOT_RADIUS,
+                (p.lower_leg_length / 2 - FOOT_RADIUS + DECK_RADIUS, 0.0),
             )
             foot.elasticity, foot.friction = 0.0, p.foot_friction
             foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_BOARD)

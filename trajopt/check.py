@@ -9,6 +9,7 @@ import numpy as np
 from ollie_env import metrics
 from ollie_env.model import JOINT_DOFS
 from ollie_env.reference import ReferenceMotion
+from ollie_env.success import ollie_outcome
 from ollie_env.replay import (
     Replay,
     TrackingGains,
@@ -20,7 +21,6 @@ from ollie_env.replay import (
 
 BOARD_RMS_TARGET = 0.03  # m
 EVENT_TARGET = 2  # nodes
-HEIGHT_FRACTION = 0.5  # of the reference's peak wheel height
 
 
 @dataclass
@@ -48,16 +48,17 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
     ref_touch, sim_touch = reference_touching(ref), replay_touching(run)
     errors = [e for name in ref_touch for e in event_errors(ref_touch[name], sim_touch[name])]
     worst = float("inf") if any(e is None for e in errors) else float(max(errors, default=0))
-    sim_peak = float(np.max(np.min(run.wheel_gap, axis=1)))
-    ratio = sim_peak / max(metrics.peak_wheel_height(ref), 1e-9)
-    airborne = bool(np.any(np.all(run.wheel_gap > 2e-3, axis=1)))
-    landed = bool(np.all(run.wheel_gap[-1] < 5e-3))
-    torso = run.q[-1, 5] + run.q[-1, 6]
-    upright = abs(torso - np.pi / 2) < np.radians(30)
-    on_board = bool(np.all(np.abs(run.foot_gap[-1]) < 0.02))
-    success = airborne and ratio >= HEIGHT_FRACTION and landed and upright and on_board
+    outcome = ollie_outcome(
+        run.wheel_gap, run.foot_gap[-1], run.q[-1, 5] + run.q[-1, 6], metrics.peak_wheel_height(ref)
+    )
     return CheckRow(
-        mode, float(np.sqrt(np.mean(err**2))), float(err.max()), joint_rms, worst, ratio, success
+        mode,
+        float(np.sqrt(np.mean(err**2))),
+        float(err.max()),
+        joint_rms,
+        worst,
+        outcome.height_ratio,
+        outcome.success,
     )
 
 
