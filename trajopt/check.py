@@ -9,7 +9,6 @@ import numpy as np
 from ollie_env import metrics
 from ollie_env.model import JOINT_DOFS
 from ollie_env.reference import ReferenceMotion
-from ollie_env.success import ollie_outcome
 from ollie_env.replay import (
     Replay,
     TrackingGains,
@@ -18,6 +17,7 @@ from ollie_env.replay import (
     replay,
     replay_touching,
 )
+from ollie_env.success import ollie_outcome
 
 BOARD_RMS_TARGET = 0.03  # m
 EVENT_TARGET = 2  # nodes
