@@ -20,6 +20,7 @@ results.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,13 +111,13 @@ class OllieSim:
         self.space.add(deck, *self.wheels)
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):
-            # the circle reaches DECK_RADIUS past the foot, so that the foot
-            # point itself rests on the deck line when the circle rests on the
-            # deck's collision surface
+            # the circle stops DECK_RADIUS short of the foot point, so that the
+            # foot point rests on the deck line when the circle rests on the
+            # deck's collision surface (DECK_RADIUS above that line)
             foot = pymunk.Circle(
                 self.bodies[name],
                 FOOT_RADIUS,
-                (p.lower_leg_length / 2 - FOOT_RADIUS + DECK_RADIUS, 0.0),
+                (p.lower_leg_length / 2 - FOOT_RADIUS - DECK_RADIUS, 0.0),
             )
             foot.elasticity, foot.friction = 0.0, p.foot_friction
             foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_BOARD)
@@ -208,18 +209,28 @@ class OllieSim:
 
     # ---------------------------------------------------------------- actuate
     def _apply_effort(self, u: np.ndarray) -> None:
+        """Set every body's force and torque for one physics step.
+
+        pymunk zeroes forces after each step, so they are set, not added. A leg
+        force acts along the upper link's axis at the lower link's centre: on
+        the lower link as a pure force, on the upper link as the opposite
+        force at that point (a force and a moment about its centre).
+        """
         b = self.bodies
         tau_t, tau_b, f_b, tau_f, f_f = (float(v) for v in u)
-        b["torso"].torque += tau_t
-        b["pelvis"].torque -= tau_t
-        for side, tau, force in (("back", tau_b, f_b), ("front", tau_f, f_f)):
-            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
-            upper.torque += tau
-            b["pelvis"].torque -= tau
-            axis = (np.cos(upper.angle), np.sin(upper.angle))
-            point = lower.position
-            lower.apply_force_at_world_point((force * axis[0], force * axis[1]), point)
-            upper.apply_force_at_world_point((-force * axis[0], -force * axis[1]), point)
+        b["torso"].torque = tau_t
+        b["pelvis"].torque = -tau_t - tau_b - tau_f
+        for upper, lower, tau, force in (
+            (b["back_upper_leg"], b["back_lower_leg"], tau_b, f_b),
+            (b["front_upper_leg"], b["front_lower_leg"], tau_f, f_f),
+        ):
+            angle = upper.angle
+            fx, fy = force * math.cos(angle), force * math.sin(angle)
+            px, py = lower.position
+            ux, uy = upper.position
+            lower.force = (fx, fy)
+            upper.force = (-fx, -fy)
+            upper.torque = tau - ((px - ux) * fy - (py - uy) * fx)
 
     def step(self, u: np.ndarray, duration: float | None = None) -> None:
         """Advance one control step with constant efforts ``u`` (SI, ``U_NAMES`` order).
@@ -264,3 +275,29 @@ class OllieSim:
             bottom = np.array([centre[0], centre[1] - WHEEL_RADIUS])
             out.append(bottom[1] - float(self.ground.height_at(bottom[0])))
         return np.array(out)
+
+    def contact_geometry(self) -> dict[str, np.ndarray]:
+        """Contact-point geometry of the current state, cheaply (no collision queries).
+
+        ``wheel_gap`` (2,): each wheel's height above the ground beneath it [m];
+        ``tail_gap``, ``nose_gap``: the deck ends' heights above the ground [m];
+        ``feet_deck`` (2, 2): each foot point in the deck frame (x along the
+        deck from its centre, y along the deck normal) [m].
+        """
+        p = self.params
+        board = self.bodies["board"]
+        half = p.deck_length / 2
+        ends = np.array([board.local_to_world((-half, 0.0)), board.local_to_world((half, 0.0))])
+        end_gap = ends[:, 1] - self.ground.height_at(ends[:, 0])
+        c, s = np.cos(board.angle), np.sin(board.angle)
+        origin = np.array(board.position)
+        feet = np.zeros((2, 2))
+        for i, name in enumerate(("back_lower_leg", "front_lower_leg")):
+            rel = np.array(self.bodies[name].local_to_world((p.lower_leg_length / 2, 0.0))) - origin
+            feet[i] = (c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1])
+        return {
+            "wheel_gap": self.wheel_heights(),
+            "tail_gap": float(end_gap[0]),
+            "nose_gap": float(end_gap[1]),
+            "feet_deck": feet,
+        }

@@ -1,0 +1,544 @@
+"""``Ollie-v0``: imitation tracking of a reference ollie in the pymunk simulator."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import features as ft
+from .control import TrackingGains, pd_effort
+from .ground import Ground
+from .metrics import peak_wheel_height
+from .model import JOINT_DOFS, NU, U_IS_FORCE, SkaterParams
+from .reference import ReferenceError, ReferenceMotion, shipped_reference_path
+from .sim import DECK_RADIUS, OllieSim, SimConfig
+from .success import ollie_outcome
+
+MANOEUVRES = ("SO", "RO", "OD", "OU")
+CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
+
+#: Reward weights (they sum to one) and kernel scales: r_i = exp(-scale_i * e_i).
+DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
+    "pose": 0.25,
+    "velocity": 0.05,
+    "end_effector": 0.15,
+    "board": 0.30,
+    "board_velocity": 0.10,
+    "com": 0.15,
+}
+DEFAULT_REWARD_SCALES: dict[str, float] = {
+    "pose": 2.0,
+    "velocity": 0.1,
+    "end_effector": 40.0,
+    "board": 20.0,
+    "board_velocity": 0.5,
+    "com": 10.0,
+}
+#: PD mode: an action of +-1 moves a joint target this far from the reference.
+PD_RANGE_HINGE = 0.5  # rad
+PD_RANGE_LEG = 0.1  # m
+CONTACT_TOL = 3e-3  # m: a gap below this counts as touching
+OFF_BOARD_GAP = 0.10  # m: a foot this far above the deck (or past its ends) has left it
+LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stretch
+FALL_PELVIS_DROP = 0.25  # m below the reference's lowest pelvis height
+FALL_TORSO_TILT = np.radians(60.0)  # rad from vertical
+FLIP_ANGLE = np.radians(90.0)  # rad of board pitch
+#: Physics for learning: half the check's substeps and solver iterations. On the
+#: shipped SO and RO references PD tracking with it stays within 0.5 cm board
+#: RMS of the check's settings (20 substeps, 60 iterations) at twice the speed.
+ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=30)
+
+
+class OllieEnv(gym.Env):
+    """Track a reference ollie with a planar skater on a planar skateboard.
+
+    ## Description
+    A DeepMimic-style imitation task. The skater (torso, pelvis, two legs with
+    prismatic lower links) stands on a skateboard in a pymunk simulation with
+    the optimiser's contact semantics: frictionless, inelastic wheels; an
+    elastic tail (restitution 0.6); frictional feet (mu 0.78) free to leave the
+    deck and land anywhere on it; the step of OD/OU as real geometry. The agent
+    is rewarded for reproducing a reference motion from ``trajopt`` node by
+    node: one environment step is one reference step (about 0.01 s).
+
+    ## Action Space
+    ``Box(-1, 1, (5,), float32)``, one entry per actuator in ``U_NAMES`` order
+    (torso torque, back hip torque, back leg force, front hip torque, front leg
+    force).
+
+    - ``action_mode="pd"`` (default): targets for PD controllers on the five
+      joint coordinates, as offsets from the reference's joint coordinates at
+      the current node (+-1 is +-0.5 rad at the hinges, +-0.1 m at the legs).
+      With ``feedforward=True`` (default) the reference's own efforts are
+      added, so the zero action replays the reference with PD tracking.
+    - ``action_mode="effort"``: efforts directly, +-1 being the model's bounds
+      (1 BW*m for torques, 3 BW for leg forces).
+
+    Efforts are clipped to the model's bounds either way.
+
+    ## Observation Space
+    ``Box(low, high, (50,), float32)`` with finite bounds (``observation_space``
+    holds them; values are clipped to them). Frames: "board-relative" is the
+    world-frame difference from the board's centre of mass.
+
+    | index | observation | unit |
+    |---|---|---|
+    | 0 | board centre height above the ground beneath it | m |
+    | 1 | board pitch angle | rad |
+    | 2-3 | board velocity (x, y) | m/s |
+    | 4 | board angular velocity | rad/s |
+    | 5-6 | pelvis position, board-relative | m |
+    | 7 | pelvis angle | rad |
+    | 8-9 | pelvis velocity, board-relative | m/s |
+    | 10 | pelvis angular velocity | rad/s |
+    | 11-15 | joint coordinates (torso, back hip, back leg, front hip, front leg) | rad, m |
+    | 16-20 | joint rates | rad/s, m/s |
+    | 21-24 | feet in the deck frame (back x, y, front x, y) | m |
+    | 25 | step edge x minus board x (clipped to +-5; 5 on flat ground) | m |
+    | 26 | ground level after the edge minus before | m |
+    | 27-31 | contact flags: back wheel, front wheel, tail, back foot, front foot | 0/1 |
+    | 32-33 | phase as sin(pi phi), cos(pi phi), phi = node / (N - 1) | - |
+    | 34-41 | reference 1 step ahead: joint coordinates (5), its board position (2) | rad, m |
+    |       | and board angle (1) minus the board's | |
+    | 42-49 | the same, 3 steps ahead | rad, m |
+
+    ## Rewards
+    ``r = sum_i w_i exp(-k_i e_i)`` against the reference at the node reached,
+    each term in ``info["reward_terms"]``, so ``0 <= r <= 1``:
+
+    | term | e_i | w_i | k_i |
+    |---|---|---|---|
+    | pose | squared joint-coordinate error, summed [rad^2, m^2] | 0.25 | 2 |
+    | velocity | squared joint-rate error, summed | 0.05 | 0.1 |
+    | end_effector | squared foot-position error in the deck frame, summed [m^2] | 0.15 | 40 |
+    | board | squared board-centre error plus (deck half-length * pitch error)^2 [m^2] | 0.30 | 20 |
+    | board_velocity | squared board-velocity error plus (half-length * spin error)^2 | 0.10 | 0.5 |
+    | com | squared rider centre-of-mass error [m^2] | 0.15 | 10 |
+
+    ``reward_weights`` and ``reward_scales`` override entries by name.
+
+    ## Starting State
+    The simulator is set to a reference node (every body's position and
+    velocity). With ``reference_state_init=True`` (default) the node is drawn
+    uniformly from the reference's nodes that leave at least one step;
+    otherwise it is the first node. ``init_noise`` [m/s] pushes the whole
+    skater and board with a Gaussian random velocity of that standard
+    deviation per axis. ``obs_noise`` adds Gaussian noise (standard deviation
+    in the observation's SI units) to the non-flag entries.
+
+    ## Episode End
+    Terminated (``early_termination=True``, default) when the rider falls
+    (pelvis more than 0.25 m below the reference's lowest pelvis height above
+    the ground, or the torso more than 60 deg from vertical), the rider loses
+    the board (both feet more than 10 cm off the deck or past its ends, for 5
+    steps longer than the reference's longest such stretch), the board pitches
+    past 90 deg, or the simulation stops being finite (always). Truncated at the
+    reference's last node; the registration's ``max_episode_steps`` is the
+    shipped references' length (pass ``max_episode_steps`` to ``gym.make`` for a
+    reference of another length). At the episode's end ``info["is_success"]``
+    says whether the ollie succeeded (see :mod:`ollie_env.success`; meaningful
+    for episodes started at the first node) and ``info["ollie"]`` holds its
+    parts.
+
+    ## Arguments
+    ``gym.make("Ollie-v0", manoeuvre="SO", reference=None, action_mode="pd",
+    feedforward=True, reward_weights=None, reward_scales=None,
+    reference_state_init=True, early_termination=True, obs_noise=0.0,
+    init_noise=0.0, render_mode=None, params=None, gains=None, sim_config=None)``
+
+    - ``manoeuvre``: "SO", "RO", "OD" or "OU", the shipped references.
+    - ``reference``: path of any reference file; overrides ``manoeuvre``.
+    - ``params``: ``SkaterParams`` field overrides for the simulator (for
+      domain randomisation); the reference is not re-solved.
+    - ``gains``: :class:`~ollie_env.control.TrackingGains` (or a dict of them) of
+      the PD mode.
+    - ``sim_config``: :class:`~ollie_env.sim.SimConfig` (physics substeps,
+      solver iterations); default 10 substeps per step and 30 iterations.
+    - ``render_mode``: "rgb_array" (frames (H, W, 3) uint8, the reference as a
+      faint ghost) or "human" (a matplotlib window).
+
+    ## Version History
+    - v0: first version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        manoeuvre: str = "SO",
+        reference: str | os.PathLike | ReferenceMotion | None = None,
+        action_mode: str = "pd",
+        feedforward: bool = True,
+        reward_weights: Mapping[str, float] | None = None,
+        reward_scales: Mapping[str, float] | None = None,
+        reference_state_init: bool = True,
+        early_termination: bool = True,
+        obs_noise: float = 0.0,
+        init_noise: float = 0.0,
+        render_mode: str | None = None,
+        params: Mapping[str, float] | None = None,
+        gains: TrackingGains | Mapping[str, float] | None = None,
+        sim_config: SimConfig | None = None,
+    ):
+        self.reference = _load_reference(manoeuvre, reference)
+        if action_mode not in ("pd", "effort"):
+            raise ValueError(f"action_mode must be 'pd' or 'effort', got {action_mode!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        for name, value in (("obs_noise", obs_noise), ("init_noise", init_noise)):
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+        self.init_noise = float(init_noise)
+        self.action_mode = action_mode
+        self.feedforward = bool(feedforward)
+        self.reference_state_init = bool(reference_state_init)
+        self.early_termination = bool(early_termination)
+        self.obs_noise = float(obs_noise)
+        self.render_mode = render_mode
+        self.reward_weights = _merge("reward_weights", DEFAULT_REWARD_WEIGHTS, reward_weights)
+        self.reward_scales = _merge("reward_scales", DEFAULT_REWARD_SCALES, reward_scales)
+        base = SkaterParams.from_dict(self.reference.meta["params"]).to_dict()
+        self.params = SkaterParams.from_dict({**base, **dict(params or {})})
+        self.ground = Ground.from_settings(self.reference.meta.get("settings", {}))
+        self.sim_config = sim_config or ENV_SIM_CONFIG
+        if isinstance(gains, Mapping):
+            gains = TrackingGains(**gains)
+        self.kp, self.kd = (gains or TrackingGains()).arrays()
+        lo, hi = self.params.effort_bounds()
+        self.effort_low, self.effort_high = np.array(lo), np.array(hi)
+        self.pd_range = np.array([PD_RANGE_LEG if f else PD_RANGE_HINGE for f in U_IS_FORCE])
+
+        self._prepare_reference()
+        self.action_space = spaces.Box(-1.0, 1.0, (NU,), np.float32)
+        low, high = _observation_bounds()
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._noise_mask = np.ones(len(low), bool)
+        self._noise_mask[27:34] = False  # contact flags and phase are exact
+        self.sim: OllieSim | None = None
+        self.node = 0
+        self._renderer = None
+
+    # ------------------------------------------------------------ reference
+    def _prepare_reference(self) -> None:
+        ref, p = self.reference, self.params
+        order = [ref.body(name) for name in ft.BODY_NAMES]
+        self.ref_pos = ref["body_pos"][:, order]
+        self.ref_angle = ref["body_angle"][:, order]
+        self.ref_vel = ref["body_vel"][:, order]
+        self.ref_omega = ref["body_omega"][:, order]
+        joints = list(JOINT_DOFS)
+        self.ref_q, self.ref_dq, self.ref_u = ref["q"][:, joints], ref["dq"][:, joints], ref["u"]
+        self.ref_feet = ft.feet_deck(p, self.ref_pos, self.ref_angle)
+        self.ref_com = ft.rider_com(p, self.ref_pos)
+        self.step_durations = np.diff(ref["t"])
+        if np.any(self.step_durations <= 0):
+            raise ReferenceError(f"{ref.source}: times must increase")
+        gap = ref["contact_gap"]
+        self.ref_touching = np.stack(
+            [gap[:, ref.contact(name)] < CONTACT_TOL for name in CONTACT_NAMES], axis=1
+        )
+        pelvis = self.ref_pos[:, ft.PELVIS]
+        self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
+        self.reference_peak = peak_wheel_height(ref)
+        self.max_off_board = _longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN
+        self.last_node = ref.nodes - 1
+
+    def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
+        """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
+        half = self.params.deck_length / 2
+        off = (feet_deck[..., 1] > OFF_BOARD_GAP) | (np.abs(feet_deck[..., 0]) > half)
+        return np.all(off, axis=-1)
+
+    # ------------------------------------------------------------- gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start at a reference node; ``options={"node": k}`` picks the node."""
+        super().reset(seed=seed)
+        if options and "node" in options:
+            node = int(options["node"])
+            if not 0 <= node < self.last_node:
+                raise ValueError(f"options['node'] must lie in [0, {self.last_node - 1}]")
+        elif self.reference_state_init:
+            node = int(self.np_random.integers(0, self.last_node))
+        else:
+            node = 0
+        # a fresh space each episode: pymunk's cached contacts would otherwise
+        # make an episode depend on the one before
+        self.sim = OllieSim(self.params, self.ground, self.sim_config)
+        self.sim.set_state_from_reference(self.reference, node)
+        if self.init_noise > 0:
+            # a push: the same random velocity for every body, so the joints stay consistent
+            push = self.np_random.normal(0.0, self.init_noise, 2)
+            for body in self.sim.bodies.values():
+                body.velocity = (body.velocity[0] + push[0], body.velocity[1] + push[1])
+        self.node = self.start_node = node
+        self._off_board_steps = 0
+        self._wheel_gaps = []
+        self._state = self._read_state()
+        self._wheel_gaps.append(self._state["geometry"]["wheel_gap"])
+        info = {"node": node, "phase": self._phase(), "contacts": self._contacts_dict()}
+        return self._observation(), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.asarray(action, dtype=float)
+        if action.shape != (NU,):
+            raise ValueError(f"action must have shape ({NU},), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action}")
+        action = np.clip(action, -1.0, 1.0)
+        k = self.node
+        effort = self._effort(action, k)
+        before = self._contacts()
+        self.sim.step(effort, self.step_durations[k])
+        self.node = k + 1
+        self._state = state = self._read_state()
+        self._wheel_gaps.append(state["geometry"]["wheel_gap"])
+        finite = all(np.all(np.isfinite(v)) for v in state["body"].values())
+        terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
+        reward = float(sum(self.reward_weights[n] * terms[n] for n in terms))
+        fall = self._termination_reason(state) if finite else "non-finite state"
+        terminated = fall is not None and (self.early_termination or not finite)
+        truncated = not terminated and self.node >= self.last_node
+        after = self._contacts()
+        info: dict[str, Any] = {
+            "node": self.node,
+            "tracking_error": self._tracking_error(state) if finite else {},
+            "phase": self._phase(),
+            "reward_terms": terms,
+            "effort": self.sim.effort.copy(),
+            "contacts": self._contacts_dict(),
+            "contact_events": [
+                (name, "touches" if a else "leaves")
+                for name, b, a in zip(CONTACT_NAMES, before, after)
+                if a != b
+            ],
+        }
+        if fall is not None:
+            info["termination"] = fall
+        if terminated or truncated:
+            outcome = self._outcome(fell=terminated)
+            info["is_success"] = outcome.success
+            info["ollie"] = {**vars(outcome), "success": outcome.success}
+        observation = self._observation() if finite else self._safe_observation()
+        if self.render_mode == "human":
+            self.render()
+        return observation, reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn('render() called without a render_mode; use render_mode="rgb_array"')
+            return None
+        if self.sim is None:
+            raise RuntimeError("call reset() before render()")
+        from .render import SceneRenderer
+
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.params, self.ground)
+        frame = self._renderer.draw(
+            self._state["body"]["pos"],
+            self._state["body"]["angle"],
+            self.ref_pos[self.node],
+            self.ref_angle[self.node],
+            caption=f"{self.reference.manoeuvre}  node {self.node}/{self.last_node}",
+        )
+        if self.render_mode == "human":
+            self._renderer.show(frame, 1.0 / self.metadata["render_fps"])
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------ internals
+    def _effort(self, action: np.ndarray, k: int) -> np.ndarray:
+        if self.action_mode == "effort":
+            return self.effort_low + (action + 1.0) * 0.5 * (self.effort_high - self.effort_low)
+        q, dq = self._state["q"], self._state["dq"]
+        feedforward = self.ref_u[k] if self.feedforward else np.zeros(NU)
+        target = self.ref_q[k] + action * self.pd_range
+        return pd_effort(feedforward, target, self.ref_dq[k], q, dq, self.kp, self.kd)
+
+    def _read_state(self) -> dict[str, Any]:
+        body = self.sim.body_state()
+        q, dq = self.sim.coordinates()
+        joints = list(JOINT_DOFS)
+        return {
+            "body": body,
+            "q": q[joints],
+            "dq": dq[joints],
+            "geometry": self.sim.contact_geometry(),
+        }
+
+    def _contacts(self) -> np.ndarray:
+        g = self._state["geometry"]
+        feet_gap = g["feet_deck"][:, 1]
+        half = self.params.deck_length / 2
+        on_deck = np.abs(g["feet_deck"][:, 0]) <= half
+        return np.array(
+            [
+                g["wheel_gap"][0] < CONTACT_TOL,
+                g["wheel_gap"][1] < CONTACT_TOL,
+                g["tail_gap"] < DECK_RADIUS + CONTACT_TOL,
+                feet_gap[0] < CONTACT_TOL and on_deck[0],
+                feet_gap[1] < CONTACT_TOL and on_deck[1],
+            ]
+        )
+
+    def _contacts_dict(self) -> dict[str, bool]:
+        return {name: bool(v) for name, v in zip(CONTACT_NAMES, self._contacts())}
+
+    def _phase(self) -> float:
+        return self.node / self.last_node
+
+    def _reward_terms(self, state: dict[str, Any]) -> dict[str, float]:
+        k, body, half = self.node, state["body"], self.params.deck_length / 2
+        pos, angle = body["pos"], body["angle"]
+        b = ft.BOARD
+        errors = {
+            "pose": np.sum((state["q"] - self.ref_q[k]) ** 2),
+            "velocity": np.sum((state["dq"] - self.ref_dq[k]) ** 2),
+            "end_effector": np.sum((state["geometry"]["feet_deck"] - self.ref_feet[k]) ** 2),
+            "board": np.sum((pos[b] - self.ref_pos[k, b]) ** 2)
+            + (half * (angle[b] - self.ref_angle[k, b])) ** 2,
+            "board_velocity": np.sum((body["vel"][b] - self.ref_vel[k, b]) ** 2)
+            + (half * (body["omega"][b] - self.ref_omega[k, b])) ** 2,
+            "com": np.sum((ft.rider_com(self.params, pos) - self.ref_com[k]) ** 2),
+        }
+        return {n: float(np.exp(-self.reward_scales[n] * errors[n])) for n in self.reward_weights}
+
+    def _tracking_error(self, state: dict[str, Any]) -> dict[str, float]:
+        """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference."""
+        k, b = self.node, ft.BOARD
+        return {
+            "board": float(np.linalg.norm(state["body"]["pos"][b] - self.ref_pos[k, b])),
+            "pose": float(np.sqrt(np.mean((state["q"] - self.ref_q[k]) ** 2))),
+        }
+
+    def _termination_reason(self, state: dict[str, Any]) -> str | None:
+        pos, angle = state["body"]["pos"], state["body"]["angle"]
+        pelvis = pos[ft.PELVIS]
+        if pelvis[1] - float(self.ground.height_at(pelvis[0])) < (
+            self.min_pelvis_height - FALL_PELVIS_DROP
+        ):
+            return "pelvis too low"
+        if abs(_wrap(angle[ft.TORSO] - np.pi / 2)) > FALL_TORSO_TILT:
+            return "torso tilted past limit"
+        if abs(_wrap(angle[ft.BOARD])) > FLIP_ANGLE:
+            return "board flipped"
+        off = bool(self._off_board(state["geometry"]["feet_deck"]))
+        self._off_board_steps = self._off_board_steps + 1 if off else 0
+        if self._off_board_steps > self.max_off_board:
+            return "lost the board"
+        return None
+
+    def _outcome(self, fell: bool):
+        g, angle = self._state["geometry"], self._state["body"]["angle"]
+        return ollie_outcome(
+            np.array(self._wheel_gaps),
+            g["feet_deck"][:, 1],
+            float(angle[ft.TORSO]),
+            self.reference_peak,
+            fell=fell,
+        )
+
+    def _observation(self) -> np.ndarray:
+        s = self._state
+        pos, angle, vel, omega = (s["body"][k] for k in ("pos", "angle", "vel", "omega"))
+        b, pv = ft.BOARD, ft.PELVIS
+        board_x = pos[b, 0]
+        before, after = self.ground.levels()
+        edge = np.clip(self.ground.edge_x - board_x, -5.0, 5.0) if self.ground.height > 0 else 5.0
+        parts = [
+            [pos[b, 1] - float(self.ground.height_at(board_x)), angle[b], *vel[b], omega[b]],
+            [*(pos[pv] - pos[b]), angle[pv], *(vel[pv] - vel[b]), omega[pv]],
+            s["q"],
+            s["dq"],
+            s["geometry"]["feet_deck"].ravel(),
+            [edge, after - before],
+            self._contacts().astype(float),
+            [np.sin(np.pi * self._phase()), np.cos(np.pi * self._phase())],
+        ]
+        for ahead in (1, 3):
+            j = min(self.node + ahead, self.last_node)
+            parts.append(self.ref_q[j])
+            parts.append(self.ref_pos[j, b] - pos[b])
+            parts.append([self.ref_angle[j, b] - angle[b]])
+        obs = np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
+        if self.obs_noise > 0:
+            noise = self.np_random.normal(0.0, self.obs_noise, obs.shape)
+            obs = obs + noise * self._noise_mask
+        space = self.observation_space
+        return np.clip(obs, space.low, space.high).astype(np.float32)
+
+    def _safe_observation(self) -> np.ndarray:
+        return np.zeros(self.observation_space.shape, np.float32)
+
+
+def _observation_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """Finite bounds of every observation entry (see the class docstring's table)."""
+    pos, ang, vel, spin = 5.0, 2 * np.pi, 50.0, 100.0
+    high = np.array(
+        [pos, ang, vel, vel, spin]  # board
+        + [pos, pos, ang, vel, vel, spin]  # pelvis
+        + [ang, ang, 1.0, ang, 1.0]  # joint coordinates (legs in m)
+        + [spin, spin, vel, spin, vel]  # joint rates
+        + [pos] * 4  # feet in the deck frame
+        + [5.0, 1.0]  # ground
+        + [1.0] * 5  # contact flags
+        + [1.0, 1.0]  # phase
+        + ([ang, ang, 1.0, ang, 1.0, pos, pos, ang] * 2),  # reference ahead
+        dtype=np.float32,
+    )
+    low = -high
+    low[27:32] = 0.0
+    return low, high
+
+
+def _load_reference(
+    manoeuvre: str, reference: str | os.PathLike | ReferenceMotion | None
+) -> ReferenceMotion:
+    if isinstance(reference, ReferenceMotion):
+        return reference
+    if reference is not None:
+        return ReferenceMotion.load(reference)
+    if not isinstance(manoeuvre, str) or manoeuvre.upper() not in MANOEUVRES:
+        raise ValueError(
+            f"unknown manoeuvre {manoeuvre!r}; choose one of {', '.join(MANOEUVRES)} "
+            "or pass reference=<path to a reference .npz>"
+        )
+    return ReferenceMotion.load(shipped_reference_path(manoeuvre))
+
+
+def _merge(what: str, defaults: dict[str, float], overrides: Mapping[str, float] | None):
+    merged = dict(defaults)
+    for key, value in dict(overrides or {}).items():
+        if key not in defaults:
+            raise KeyError(f"unknown {what} key {key!r}; known: {', '.join(defaults)}")
+        if not np.isfinite(value) or value < 0:
+            raise ValueError(f"{what}[{key!r}] must be a non-negative number, got {value!r}")
+        merged[key] = float(value)
+    return merged
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    best = run = 0
+    for value in mask:
+        run = run + 1 if value else 0
+        best = max(best, run)
+    return best
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)

@@ -1,0 +1,225 @@
+"""Ollie-v0: the Gymnasium contract, determinism, reward alignment, rendering, bad input."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import ollie_env
+from ollie_env.env import OllieEnv
+from ollie_env.reference import ReferenceError, ReferenceMotion, shipped_reference_path
+from ollie_env.replay import TrackingGains, replay
+from ollie_env.sim import SimConfig
+
+MANOEUVRES = ("SO", "RO", "OD", "OU")
+
+
+def effort_action(env: OllieEnv, u: np.ndarray) -> np.ndarray:
+    """The effort-mode action that applies efforts ``u`` [SI]."""
+    return (2 * u - (env.effort_low + env.effort_high)) / (env.effort_high - env.effort_low)
+
+
+@pytest.mark.parametrize("manoeuvre", MANOEUVRES)
+@pytest.mark.parametrize("action_mode", ("pd", "effort"))
+def test_env_checkers_pass_without_warnings(manoeuvre, action_mode):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make("Ollie-v0", manoeuvre=manoeuvre, action_mode=action_mode)
+        check_env(env.unwrapped)
+        sb3_checker.check_env(env)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_registered_with_the_reference_length():
+    env = gym.make("Ollie-v0")
+    assert env.spec.max_episode_steps == ollie_env.REFERENCE_STEPS
+    for manoeuvre in MANOEUVRES:
+        ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+        assert ref.nodes - 1 == ollie_env.REFERENCE_STEPS
+
+
+def rollout(seed: int, actions: np.ndarray, **kwargs):
+    env = gym.make("Ollie-v0", obs_noise=0.01, init_noise=0.1, **kwargs)
+    obs, info = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    for action in actions:
+        obs, reward, terminated, truncated, _ = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(observations), np.array(rewards), info["node"]
+
+
+def test_same_seed_same_actions_is_identical():
+    actions = np.random.default_rng(3).uniform(-1, 1, (30, 5))
+    obs_a, rew_a, node_a = rollout(7, actions)
+    obs_b, rew_b, node_b = rollout(7, actions)
+    assert node_a == node_b
+    np.testing.assert_array_equal(obs_a, obs_b)
+    np.testing.assert_array_equal(rew_a, rew_b)
+
+
+def test_different_seeds_start_at_different_nodes():
+    env = gym.make("Ollie-v0")
+    nodes = {env.reset(seed=seed)[1]["node"] for seed in range(10)}
+    assert len(nodes) >= 5
+    env = gym.make("Ollie-v0", reference_state_init=False)
+    assert {env.reset(seed=seed)[1]["node"] for seed in range(5)} == {0}
+
+
+def test_async_vector_env_runs():
+    envs = gym.make_vec("Ollie-v0", num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (2, 50)
+        for _ in range(5):
+            obs, reward, terminated, truncated, _ = envs.step(envs.action_space.sample())
+        assert reward.shape == (2,) and np.all(np.isfinite(reward))
+    finally:
+        envs.close()
+
+
+@pytest.mark.parametrize("manoeuvre", MANOEUVRES)
+def test_reward_is_aligned_with_the_reference(manoeuvre):
+    """The reference's own efforts / joint targets earn more than random actions."""
+    steps = 10
+    env = gym.make(
+        "Ollie-v0", manoeuvre=manoeuvre, action_mode="effort", reference_state_init=False
+    )
+    inner = env.unwrapped
+    env.reset(seed=0)
+    own_efforts = [env.step(effort_action(inner, inner.ref_u[k]))[1] for k in range(steps)]
+    env = gym.make("Ollie-v0", manoeuvre=manoeuvre, reference_state_init=False)
+    env.reset(seed=0)
+    own_targets = [env.step(np.zeros(5))[1] for _ in range(steps)]
+    env = gym.make(
+        "Ollie-v0", manoeuvre=manoeuvre, action_mode="effort", reference_state_init=False
+    )
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    random = [env.step(env.action_space.sample())[1] for _ in range(steps)]
+    assert np.mean(own_efforts) > 0.9
+    assert np.mean(own_targets) > 0.9
+    assert np.mean(random) < np.mean(own_efforts) - 0.2
+
+
+def test_reward_terms_are_reported_and_weighted():
+    env = gym.make("Ollie-v0", reference_state_init=False)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.full(5, 0.7))
+    terms = info["reward_terms"]
+    weights = env.unwrapped.reward_weights
+    assert set(terms) == set(weights)
+    assert all(0.0 <= v <= 1.0 for v in terms.values())
+    assert reward == pytest.approx(sum(weights[k] * terms[k] for k in terms))
+    assert reward < 0.99  # a large target offset costs reward
+
+
+def test_zero_pd_action_with_feedforward_is_the_tracking_replay():
+    """The environment and ``trajopt check``'s tracking replay apply the same control."""
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    config = SimConfig()
+    run = replay(ref, TrackingGains(), config)
+    env = gym.make(
+        "Ollie-v0", reference_state_init=False, early_termination=False, sim_config=config
+    )
+    env.reset(seed=0)
+    board = [env.unwrapped.sim.bodies["board"].position]
+    for _ in range(ref.nodes - 1):
+        *_, truncated, info = env.step(np.zeros(5))
+        board.append(env.unwrapped.sim.bodies["board"].position)
+    np.testing.assert_allclose(np.array(board), run.body_pos[:, 0], atol=1e-12)
+    assert truncated
+    assert info["is_success"] is True and info["ollie"]["landed"]
+
+
+def test_a_fall_terminates_the_episode():
+    env = gym.make("Ollie-v0", action_mode="effort", reference_state_init=False)
+    env.reset(seed=0)
+    action = np.array([1.0, 1.0, -1.0, -1.0, -1.0])
+    for _ in range(60):
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    assert info["termination"] in ("pelvis too low", "torso tilted past limit", "lost the board")
+    assert info["is_success"] is False
+
+
+def test_no_early_termination_runs_to_the_end():
+    env = gym.make(
+        "Ollie-v0", action_mode="effort", reference_state_init=False, early_termination=False
+    )
+    env.reset(seed=0)
+    steps = 0
+    while True:
+        steps += 1
+        _, _, terminated, truncated, _ = env.step(np.array([1.0, 1.0, -1.0, -1.0, -1.0]))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and steps == ollie_env.REFERENCE_STEPS
+
+
+def test_rgb_frames_show_the_scene_and_write_a_gif(tmp_path):
+    env = gym.make("Ollie-v0", render_mode="rgb_array", reference_state_init=False)
+    env.reset(seed=0)
+    frames = [env.render()]
+    for _ in range(3):
+        env.step(np.zeros(5))
+        frames.append(env.render())
+    frame = frames[-1]
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 4  # sky, ground, body, board, ghost
+    path = tmp_path / "episode.gif"
+    iio.imwrite(path, frames, duration=20, loop=0)
+    assert iio.imread(path).shape[0] == len(frames)
+
+
+def test_observation_layout_matches_the_docstring():
+    env = gym.make("Ollie-v0", reference_state_init=False)
+    obs, _ = env.reset(seed=0)
+    inner = env.unwrapped
+    assert obs.shape == (50,)
+    np.testing.assert_allclose(obs[11:16], inner.ref_q[0], atol=1e-6)  # joints
+    np.testing.assert_array_equal(obs[27:32], [1, 1, 0, 1, 1])  # wheels and feet touch
+    np.testing.assert_allclose(obs[32:34], [0.0, 1.0], atol=1e-7)  # phase 0
+    np.testing.assert_allclose(obs[34:39], inner.ref_q[1], atol=1e-6)  # target 1 ahead
+
+
+def test_unknown_manoeuvre_is_a_clear_error():
+    with pytest.raises(ValueError, match="unknown manoeuvre 'XX'"):
+        gym.make("Ollie-v0", manoeuvre="XX")
+
+
+def test_reference_missing_an_array_is_a_clear_error(tmp_path):
+    src = np.load(shipped_reference_path("SO"))
+    arrays = {k: src[k] for k in src.files if k != "contact_gap"}
+    path = tmp_path / "broken.npz"
+    np.savez(path, **arrays)
+    with pytest.raises(ReferenceError, match="contact_gap"):
+        gym.make("Ollie-v0", reference=path)
+
+
+def test_wrong_action_shape_is_a_clear_error():
+    env = gym.make("Ollie-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(5,\)"):
+        env.step(np.zeros(4))
+
+
+def test_bad_keyword_values_are_clear_errors():
+    with pytest.raises(ValueError, match="action_mode"):
+        gym.make("Ollie-v0", action_mode="torque")
+    with pytest.raises(KeyError, match="reward_weights key 'style'"):
+        gym.make("Ollie-v0", reward_weights={"style": 1.0})
+    with pytest.raises(ValueError, match="obs_noise"):
+        gym.make("Ollie-v0", obs_noise=-1.0)
+    with pytest.raises(KeyError, match="nope"):
+        gym.make("Ollie-v0", params={"nope": 1.0})

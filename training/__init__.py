@@ -1,0 +1,1 @@
+"""PPO imitation training on ``Ollie-v0`` (stable-baselines3) and its evaluation."""

@@ -1,0 +1,51 @@
+"""Training configuration: ``ppo.yaml`` keyed by manoeuvre, merged over its defaults."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+DEFAULT_CONFIG = Path(__file__).with_name("ppo.yaml")
+SECTIONS = ("env", "eval_env", "ppo", "policy", "run")
+
+
+class ConfigError(ValueError):
+    """A training configuration file is missing, malformed or names an unknown section."""
+
+
+def load_config(manoeuvre: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The configuration of ``manoeuvre``: its section merged over ``default``."""
+    path = Path(path) if path is not None else DEFAULT_CONFIG
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(data, dict) or "default" not in data:
+        raise ConfigError(f"{path}: needs a 'default' section")
+    key = manoeuvre.upper()
+    if key not in data:
+        raise ConfigError(f"{path}: no section for manoeuvre {key!r}; it has {sorted(data)}")
+    merged = copy.deepcopy(data["default"])
+    for name, values in (data[key] or {}).items():
+        if name not in SECTIONS:
+            raise ConfigError(f"{path}: unknown section {key}.{name}; known: {', '.join(SECTIONS)}")
+        merged.setdefault(name, {}).update(values or {})
+    for name in merged:
+        if name not in SECTIONS:
+            raise ConfigError(f"{path}: unknown section default.{name}")
+    merged.setdefault("eval_env", {})
+    merged["manoeuvre"] = key
+    return merged
+
+
+def env_kwargs(config: dict[str, Any], evaluation: bool = False) -> dict[str, Any]:
+    """``gym.make`` keyword arguments for training or (``evaluation``) for evaluation."""
+    kwargs = {"manoeuvre": config["manoeuvre"], **config.get("env", {})}
+    if evaluation:
+        kwargs.update(config.get("eval_env", {}))
+    return kwargs

@@ -1,0 +1,132 @@
+"""Evaluate a trained policy: ``python -m training.evaluate runs/so/best_model.zip``.
+
+Runs the deterministic policy for N seeded episodes from the reference's first
+node (the run's evaluation settings: no reference-state initialisation, the
+run's random push at reset), prints and saves the ollie success rate, the
+height reached against the reference's, landing, tracking errors, return and
+length, and writes a GIF of the median-return episode with the reference ghost.
+``--baseline`` evaluates the zero action on the same episodes too (PD tracking
+of the reference, with its feedforward when the run uses it), so the policy's
+gain over plain tracking is visible.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .artifacts import TrainedPolicy
+from .config import env_kwargs
+from .evaluation import EpisodeRecord, Policy, record_dict, run_episode, summarise
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m training.evaluate", description="Evaluate a PPO policy on Ollie-v0"
+    )
+    parser.add_argument("model", type=Path, help="model .zip (its normaliser lies beside it)")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--video", type=Path, help="GIF of the median-return episode")
+    parser.add_argument("--out", type=Path, help="JSON results (default: MODEL.eval.json)")
+    parser.add_argument("--baseline", action="store_true", help="also evaluate the zero action")
+    return parser.parse_args(argv)
+
+
+def evaluate_policy(
+    policy: Policy, kwargs: dict[str, Any], episodes: int, seed: int
+) -> tuple[list[EpisodeRecord], dict[str, float]]:
+    env = gym.make("Ollie-v0", **kwargs)
+    records = [run_episode(env, policy, seed + i) for i in range(episodes)]
+    return records, summarise(records, env.unwrapped.reference_peak)
+
+
+def format_summary(name: str, s: dict[str, float]) -> str:
+    return (
+        f"{name:8s} success {s['success_rate']:6.1%}  landed {s['landing_rate']:6.1%}  "
+        f"peak wheel {s['peak_wheel_height_mean'] * 100:5.1f} cm "
+        f"(ref {s['reference_peak_wheel_height'] * 100:.1f} cm)  "
+        f"board err {s['board_error_mean'] * 100:5.1f} cm  pose err {s['pose_error_mean']:.3f}  "
+        f"return {s['return_mean']:5.1f} +- {s['return_std']:.1f}  length {s['length_mean']:.1f}"
+    )
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_video(path: Path, policy: Policy, kwargs: dict[str, Any], seed: int) -> None:
+    import imageio.v3 as iio
+
+    if path.suffix.lower() != ".gif":
+        raise ValueError(f"--video must end in .gif, got {path}")
+    env = gym.make("Ollie-v0", render_mode="rgb_array", **kwargs)
+    record = run_episode(env, policy, seed, record_frames=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".gif")
+    os.close(fd)
+    try:
+        iio.imwrite(tmp, record.frames, duration=40, loop=0)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.episodes < 1:
+        print("error: --episodes must be at least 1", file=sys.stderr)
+        return 2
+    if args.video is not None and args.video.suffix.lower() != ".gif":
+        print(f"error: --video must end in .gif, got {args.video}", file=sys.stderr)
+        return 2
+    try:
+        policy = TrainedPolicy(args.model)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    kwargs = env_kwargs(policy.config, evaluation=True)
+    records, summary = evaluate_policy(policy, kwargs, args.episodes, args.seed)
+    print(f"{args.episodes} episodes of {policy.config['manoeuvre']} from seed {args.seed}")
+    print(format_summary("policy", summary))
+    result: dict[str, Any] = {
+        "model": str(args.model),
+        "env_kwargs": kwargs,
+        "seed": args.seed,
+        "policy": summary,
+        "episodes": [record_dict(r) for r in records],
+    }
+    if args.baseline:
+        _, base = evaluate_policy(lambda obs: np.zeros(5), kwargs, args.episodes, args.seed)
+        print(format_summary("baseline", base))
+        result["zero_action_baseline"] = base
+    out = args.out or args.model.with_suffix(".eval.json")
+    write_json_atomic(out, result)
+    print(f"wrote {out}")
+    if args.video is not None:
+        returns = np.array([r.episode_return for r in records])
+        median = records[int(np.argsort(returns)[len(returns) // 2])]
+        write_video(args.video, policy, kwargs, median.seed)
+        print(f"wrote {args.video} (seed {median.seed}, return {median.episode_return:.1f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

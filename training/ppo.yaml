@@ -1,0 +1,38 @@
+# PPO hyperparameters and environment settings, keyed by manoeuvre.
+# "default" applies to every manoeuvre; a manoeuvre's entries override it
+# key by key (one level deep: env, ppo, policy, run).
+default:
+  env:                      # keyword arguments of gym.make("Ollie-v0", ...)
+    action_mode: pd
+    feedforward: true
+    reference_state_init: true
+    early_termination: true
+    init_noise: 0.75        # m/s push at reset (std per axis)
+    obs_noise: 0.0
+  eval_env:                 # overrides of env for evaluation: from the first node
+    reference_state_init: false
+  ppo:                      # stable_baselines3.PPO arguments
+    learning_rate: 3.0e-4
+    n_steps: 512            # per environment
+    batch_size: 256
+    n_epochs: 10
+    gamma: 0.95
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+  policy:                   # policy_kwargs
+    net_arch: [128, 128]
+    log_std_init: -1.5
+  run:
+    n_envs: 4               # SubprocVecEnv workers
+    timesteps: 2000000
+    eval_freq: 20000        # total env steps between evaluations
+    eval_episodes: 10
+    checkpoint_freq: 100000 # total env steps between checkpoints
+    norm_reward: true
+SO: {}
+RO: {}
+OD: {}
+OU: {}
