@@ -80,7 +80,10 @@ def make_training_env(config: dict[str, Any], seed: int, dummy: bool):
     n_envs = int(config["run"]["n_envs"])
     vec_cls = DummyVecEnv if dummy or n_envs == 1 else SubprocVecEnv
     return make_vec_env(
-        lambda: gym.make("Ollie-v0", **kwargs), n_envs=n_envs, seed=seed, vec_env_cls=vec_cls
+        lambda: gym.make("ollie_env:Ollie-v0", **kwargs),
+        n_envs=n_envs,
+        seed=seed,
+        vec_env_cls=vec_cls,
     )
 
 

@@ -1,0 +1,144 @@
+"""PPO training and evaluation scripts: a smoke run that saves, reloads and evaluates."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from training import evaluate, train_ppo  # noqa: E402
+from training.artifacts import TrainedPolicy, normaliser_path_for  # noqa: E402
+from training.config import ConfigError, load_config  # noqa: E402
+
+TINY = {
+    "default": {
+        "env": {"init_noise": 0.1},
+        "eval_env": {"reference_state_init": False},
+        "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 2},
+        "policy": {"net_arch": [16, 16], "log_std_init": -1.5},
+        "run": {
+            "n_envs": 2,
+            "timesteps": 256,
+            "eval_freq": 128,
+            "eval_episodes": 1,
+            "checkpoint_freq": 128,
+            "norm_reward": True,
+        },
+    },
+    "SO": {},
+}
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("train")
+    config = folder / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = folder / "run"
+    code = train_ppo.main(
+        ["--manoeuvre", "SO", "--config", str(config), "--out", str(out), "--no-progress"]
+    )
+    assert code == 0
+    return out
+
+
+def test_smoke_run_writes_a_reproducible_run_folder(trained_run):
+    for name in (
+        "config.yaml",
+        "command.txt",
+        "model.zip",
+        "vecnormalize.pkl",
+        "best_model.zip",
+        "best_vecnormalize.pkl",
+        "eval_log.csv",
+        "training_time.txt",
+    ):
+        assert (trained_run / name).is_file(), name
+    saved = yaml.safe_load((trained_run / "config.yaml").read_text())
+    assert saved["manoeuvre"] == "SO" and saved["ppo"]["n_steps"] == 64
+    rows = (trained_run / "eval_log.csv").read_text().strip().splitlines()
+    assert rows[0].startswith("timesteps,") and len(rows) >= 2
+    checkpoints = sorted((trained_run / "checkpoints").glob("ppo_*_steps.zip"))
+    assert checkpoints and all(normaliser_path_for(c).is_file() for c in checkpoints)
+
+
+def test_model_and_normaliser_reload_and_act(trained_run):
+    policy = TrainedPolicy(trained_run / "model.zip")
+    assert policy.normaliser.training is False
+    obs = np.zeros(50, np.float32)
+    action = policy(obs)
+    assert action.shape == (5,) and np.all(np.abs(action) <= 1.0 + 1e-6)
+    np.testing.assert_array_equal(action, policy(obs))  # deterministic
+
+
+def test_evaluate_writes_results_and_a_gif(trained_run, tmp_path):
+    out, video = tmp_path / "eval.json", tmp_path / "episode.gif"
+    code = evaluate.main(
+        [
+            str(trained_run / "best_model.zip"),
+            "--episodes",
+            "2",
+            "--out",
+            str(out),
+            "--video",
+            str(video),
+            "--baseline",
+        ]
+    )
+    assert code == 0
+    result = json.loads(out.read_text())
+    assert result["policy"]["episodes"] == 2 and len(result["episodes"]) == 2
+    assert 0.0 <= result["policy"]["success_rate"] <= 1.0
+    assert "zero_action_baseline" in result
+    assert video.stat().st_size > 1000
+
+
+def test_resume_continues_from_a_checkpoint(trained_run, tmp_path):
+    checkpoint = sorted((trained_run / "checkpoints").glob("ppo_*_steps.zip"))[-1]
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "resumed"
+    code = train_ppo.main(
+        [
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+            "--resume",
+            str(checkpoint),
+            "--timesteps",
+            "128",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    assert (out / "model.zip").is_file()
+
+
+def test_a_non_empty_run_folder_is_not_overwritten(trained_run, capsys):
+    before = (trained_run / "model.zip").read_bytes()
+    assert train_ppo.main(["--out", str(trained_run), "--no-progress"]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (trained_run / "model.zip").read_bytes() == before
+
+
+def test_bad_config_and_missing_model_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"default": {}, "SO": {"rewards": {}}}))
+    with pytest.raises(ConfigError, match="unknown section SO.rewards"):
+        load_config("SO", bad)
+    assert train_ppo.main(["--config", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert evaluate.main([str(tmp_path / "missing.zip")]) == 2
+    assert "model not found" in capsys.readouterr().err
+
+
+def test_default_config_has_every_manoeuvre():
+    for manoeuvre in ("SO", "RO", "OD", "OU"):
+        config = load_config(manoeuvre)
+        assert config["manoeuvre"] == manoeuvre
+        assert config["run"]["n_envs"] >= 1 and config["ppo"]["gamma"] < 1
