@@ -27,6 +27,7 @@ class Replay:
 
     q: np.ndarray  # (N, 11)
     body_pos: np.ndarray  # (N, B, 2)
+    body_angle: np.ndarray  # (N, B)
     wheel_gap: np.ndarray  # (N, 2)
     tail_gap: np.ndarray  # (N,)
     foot_gap: np.ndarray  # (N, 2) height of each foot above the deck
@@ -44,12 +45,14 @@ def replay(
     n = ref.nodes
     q_all = np.zeros((n, 11))
     pos = np.zeros((n, len(BODY_NAMES), 2))
+    angle = np.zeros((n, len(BODY_NAMES)))
     applied = np.zeros((n, 5))
     joints = list(JOINT_DOFS)
     kp, kd = gains.arrays() if gains is not None else (np.zeros(5), np.zeros(5))
     for k in range(n):
         q, dq = sim.coordinates()
-        q_all[k], pos[k] = q, sim.body_state()["pos"]
+        state = sim.body_state()
+        q_all[k], pos[k], angle[k] = q, state["pos"], state["angle"]
         if k == n - 1:
             break
         u = pd_effort(
@@ -60,7 +63,7 @@ def replay(
     geo = kin.evaluate(p, q_all)
     ground_pts = geo["ground"]  # (N, 4, 2)
     gaps = ground_pts[:, :, 1] - ground.height_at(ground_pts[:, :, 0])
-    return Replay(q_all, pos, gaps[:, :2], gaps[:, 2], geo["feet_deck"][:, :, 1], applied)
+    return Replay(q_all, pos, angle, gaps[:, :2], gaps[:, 2], geo["feet_deck"][:, :, 1], applied)
 
 
 def contact_events(touching: np.ndarray) -> list[tuple[int, str]]:

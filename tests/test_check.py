@@ -39,3 +39,20 @@ def test_check_missing_file(tmp_path, capsys, bad):
 
     assert main(["check", str(tmp_path / bad)]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_check_video_writes_the_replay_beside_the_reference(tmp_path):
+    import imageio.v3 as iio
+
+    from ollie_env.reference import shipped_reference_path
+    from trajopt.cli import main
+
+    path = tmp_path / "so.gif"
+    main(["check", str(shipped_reference_path("SO")), "--video", str(path)])
+    frames = iio.imread(path)
+    assert frames.shape[0] == 60  # one frame per node
+    assert frames.shape[2] == 2 * frames.shape[1] * 4 // 3  # two 4:3 panels side by side
+    assert (
+        main(["check", str(shipped_reference_path("SO")), "--video", str(tmp_path / "a.mp4")]) == 2
+    )
+    assert not (tmp_path / "a.mp4").exists()

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -83,3 +86,38 @@ def format_rows(name: str, rows: list[CheckRow]) -> str:
             f"{'yes' if r.success else 'no'}"
         )
     return "\n".join(lines)
+
+
+def write_replay_gif(ref: ReferenceMotion, run: Replay, path: Path, title: str) -> Path:
+    """A GIF of the replay (left, the reference as a ghost) beside the reference (right).
+
+    Written atomically: a failed write leaves no file behind.
+    """
+    import imageio.v3 as iio
+
+    from ollie_env.ground import Ground
+    from ollie_env.model import BODY_NAMES, SkaterParams
+    from ollie_env.render import SceneRenderer
+
+    params = SkaterParams.from_dict(ref.meta["params"])
+    renderer = SceneRenderer(params, Ground.from_settings(ref.meta.get("settings", {})))
+    order = [ref.body(name) for name in BODY_NAMES]
+    ref_pos, ref_angle = ref["body_pos"][:, order], ref["body_angle"][:, order]
+    frames = []
+    for k in range(ref.nodes):
+        left = renderer.draw(
+            run.body_pos[k], run.body_angle[k], ref_pos[k], ref_angle[k], f"{title}  node {k}"
+        )
+        right = renderer.draw(ref_pos[k], ref_angle[k], caption="reference")
+        frames.append(np.concatenate([left, right], axis=1))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".gif")
+    os.close(fd)
+    try:
+        iio.imwrite(tmp, frames, duration=40, loop=0)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

@@ -58,6 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--hinge-kd", type=float, default=30.0)
     check.add_argument("--leg-kp", type=float, default=3000.0)
     check.add_argument("--leg-kd", type=float, default=300.0)
+    check.add_argument(
+        "--video",
+        type=Path,
+        help="GIF of the tracking replay beside the reference (one reference), "
+        "or a folder of GIFs (several)",
+    )
 
     report = sub.add_parser("report", help="figures and a summary for reference files")
     report.add_argument("references", nargs="+", type=Path)
@@ -167,16 +173,25 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ollie_env.replay import TrackingGains
+    from ollie_env.replay import TrackingGains, replay
 
-    from .check import check_reference, format_rows
+    from .check import check_reference, format_rows, write_replay_gif
 
     gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd)
+    if args.video is not None and args.video.suffix.lower() not in ("", ".gif"):
+        raise ValueError(f"--video must be a .gif file or a folder, got {args.video}")
     failed = False
     for path in args.references:
-        rows = check_reference(ReferenceMotion.load(path), gains)
+        ref = ReferenceMotion.load(path)
+        rows = check_reference(ref, gains)
         print(format_rows(str(path), rows))
         failed = failed or not rows[-1].meets_targets
+        if args.video is not None:
+            target = args.video
+            if len(args.references) > 1 or args.video.suffix == "":
+                target = args.video / f"{Path(path).stem}_tracking.gif"
+            write_replay_gif(ref, replay(ref, gains), target, f"{ref.manoeuvre} tracking")
+            print(f"wrote {target}")
     print(
         "targets (tracking): board RMS <= 3 cm, every contact event within 2 nodes, ollie succeeded"
     )
