@@ -11,12 +11,25 @@ from .model import U_IS_FORCE
 
 @dataclass(frozen=True)
 class TrackingGains:
-    """PD gains on the joint coordinates: hinges [N*m/rad, N*m*s/rad], legs [N/m, N*s/m]."""
+    """PD gains on the joint coordinates: hinges [N*m/rad, N*m*s/rad], legs [N/m, N*s/m].
+
+    ``rate`` is where the loop runs: "control" evaluates the law once per
+    control step and holds the effort; "physics" evaluates it at every physics
+    substep against targets interpolated across the step, which tolerates far
+    stiffer gains (:data:`PHYSICS_RATE_GAINS`).
+    """
 
     hinge_kp: float = 300.0
     hinge_kd: float = 30.0
     leg_kp: float = 3000.0
     leg_kd: float = 300.0
+    rate: str = "control"
+
+    def __post_init__(self) -> None:
+        if self.rate not in ("control", "physics"):
+            raise ValueError(
+                f"TrackingGains.rate must be 'control' or 'physics', got {self.rate!r}"
+            )
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) per actuator, in ``U_NAMES`` order."""
@@ -40,3 +53,7 @@ def pd_effort(
     result is in ``U_NAMES`` order and not yet clipped to the effort bounds.
     """
     return feedforward + kp * (q_target - q) + kd * (dq_target - dq)
+
+
+#: Stiff gains for a loop at the physics rate: ``trajopt check``'s default.
+PHYSICS_RATE_GAINS = TrackingGains(3000.0, 100.0, 30000.0, 1000.0, rate="physics")

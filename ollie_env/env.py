@@ -210,7 +210,10 @@ class OllieEnv(gym.Env):
         self.sim_config = sim_config or ENV_SIM_CONFIG
         if isinstance(gains, Mapping):
             gains = TrackingGains(**gains)
-        self.kp, self.kd = (gains or TrackingGains()).arrays()
+        gains = gains or TrackingGains()
+        if gains.rate != "control":
+            raise ValueError("the environment's PD loop runs at the control rate (rate='control')")
+        self.kp, self.kd = gains.arrays()
         lo, hi = self.params.effort_bounds()
         self.effort_low, self.effort_high = np.array(lo), np.array(hi)
         self.pd_range = np.array([PD_RANGE_LEG if f else PD_RANGE_HINGE for f in U_IS_FORCE])

@@ -30,6 +30,7 @@ class Replay:
     body_angle: np.ndarray  # (N, B)
     wheel_gap: np.ndarray  # (N, 2)
     tail_gap: np.ndarray  # (N,)
+    tail_struck: np.ndarray  # (N,) the tail hit the ground during the step ending at the node
     foot_gap: np.ndarray  # (N, 2) height of each foot above the deck
     u: np.ndarray  # (N, 5) applied efforts
 
@@ -37,7 +38,7 @@ class Replay:
 def replay(
     ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
 ) -> Replay:
-    """Replay ``ref``; ``gains=None`` is open loop."""
+    """Replay ``ref``; ``gains=None`` is open loop (see :class:`TrackingGains` for the rates)."""
     p = SkaterParams.from_dict(ref.meta["params"])
     ground = Ground.from_settings(ref.meta.get("settings", {}))
     sim = OllieSim(p, ground, config or SimConfig())
@@ -46,6 +47,7 @@ def replay(
     q_all = np.zeros((n, 11))
     pos = np.zeros((n, len(BODY_NAMES), 2))
     angle = np.zeros((n, len(BODY_NAMES)))
+    struck = np.zeros(n, bool)
     applied = np.zeros((n, 5))
     joints = list(JOINT_DOFS)
     kp, kd = gains.arrays() if gains is not None else (np.zeros(5), np.zeros(5))
@@ -55,15 +57,34 @@ def replay(
         q_all[k], pos[k], angle[k] = q, state["pos"], state["angle"]
         if k == n - 1:
             break
-        u = pd_effort(
-            ref["u"][k], ref["q"][k, joints], ref["dq"][k, joints], q[joints], dq[joints], kp, kd
-        )
-        sim.step(u, ref["t"][k + 1] - ref["t"][k])
+        duration = ref["t"][k + 1] - ref["t"][k]
+        if gains is not None and gains.rate == "physics":
+            targets = (
+                ref["q"][k, joints],
+                ref["q"][k + 1, joints],
+                ref["dq"][k, joints],
+                ref["dq"][k + 1, joints],
+            )
+            sim.step_tracking(ref["u"][k], targets, kp, kd, duration)
+        else:
+            u = pd_effort(
+                ref["u"][k],
+                ref["q"][k, joints],
+                ref["dq"][k, joints],
+                q[joints],
+                dq[joints],
+                kp,
+                kd,
+            )
+            sim.step(u, duration)
         applied[k] = sim.effort
+        struck[k + 1] = sim.deck_strikes["tail"]
     geo = kin.evaluate(p, q_all)
     ground_pts = geo["ground"]  # (N, 4, 2)
     gaps = ground_pts[:, :, 1] - ground.height_at(ground_pts[:, :, 0])
-    return Replay(q_all, pos, angle, gaps[:, :2], gaps[:, 2], geo["feet_deck"][:, :, 1], applied)
+    return Replay(
+        q_all, pos, angle, gaps[:, :2], gaps[:, 2], struck, geo["feet_deck"][:, :, 1], applied
+    )
 
 
 def contact_events(touching: np.ndarray) -> list[tuple[int, str]]:
@@ -101,7 +122,7 @@ def replay_touching(run: Replay) -> dict[str, np.ndarray]:
         "back_wheel": run.wheel_gap[:, 0] < CONTACT_TOL,
         "front_wheel": run.wheel_gap[:, 1] < CONTACT_TOL,
         # the deck's collision surface sits DECK_RADIUS below the deck line
-        "tail": run.tail_gap < DECK_RADIUS + CONTACT_TOL,
+        "tail": (run.tail_gap < DECK_RADIUS + CONTACT_TOL) | run.tail_struck,
         "back_foot": run.foot_gap[:, 0] < CONTACT_TOL,
         "front_foot": run.foot_gap[:, 1] < CONTACT_TOL,
     }

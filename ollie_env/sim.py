@@ -27,13 +27,14 @@ import numpy as np
 import pymunk
 
 from .ground import Ground
-from .model import BODY_NAMES, NQ, SkaterParams
+from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
 COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
+_DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,10 @@ class OllieSim:
         self._build_ground()
         self._build_bodies()
         self._build_joints()
+        #: deck ends that struck the ground during the last step (sub-step impacts
+        #: that are over by the step's end would otherwise go unseen)
+        self.deck_strikes = {"tail": False, "nose": False}
+        self.space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
 
     # ------------------------------------------------------------------ build
     def _build_ground(self) -> None:
@@ -85,6 +90,7 @@ class OllieSim:
             seg = pymunk.Segment(static, a, b, 0.0)
             seg.elasticity, seg.friction = 1.0, 0.0
             seg.filter = pymunk.ShapeFilter(categories=_GROUND, mask=_BOARD)
+            seg.collision_type = _GROUND_TYPE
             self.space.add(seg)
 
     def _build_bodies(self) -> None:
@@ -101,6 +107,7 @@ class OllieSim:
         # the feet see its friction (pymunk multiplies the two shapes' values)
         deck.elasticity, deck.friction = p.tail_restitution, 1.0
         deck.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND | _FOOT)
+        deck.collision_type = _DECK_TYPE
         self.deck = deck
         self.wheels = []
         for x in (-p.wheelbase / 2, p.wheelbase / 2):
@@ -242,12 +249,52 @@ class OllieSim:
         self.effort = np.clip(np.asarray(u, dtype=float), lo, hi)
         duration = self.config.control_dt if duration is None else float(duration)
         dt = duration / self.config.substeps
+        self.deck_strikes = {"tail": False, "nose": False}
         for _ in range(self.config.substeps):
             self._apply_effort(self.effort)
             self.space.step(dt)
         self.time += duration
 
+    def step_tracking(
+        self,
+        feedforward: np.ndarray,
+        targets: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        kp: np.ndarray,
+        kd: np.ndarray,
+        duration: float | None = None,
+    ) -> None:
+        """One control step with a PD law on the joint coordinates at every physics step.
+
+        ``targets`` is (q at the step's start, q at its end, dq at its start,
+        dq at its end) for the five joint coordinates (``JOINT_DOFS``; rad, m);
+        each physics step tracks the linear interpolation at its midpoint. The
+        effort ``feedforward + kp (q* - q) + kd (dq* - dq)`` (SI, ``U_NAMES``
+        order) is clipped to the model's bounds. A PD loop at the physics rate
+        takes gains that a loop at the control rate cannot (it would go unstable).
+        """
+        lo, hi = (np.array(b) for b in self.params.effort_bounds())
+        q0, q1, dq0, dq1 = (np.asarray(t, dtype=float) for t in targets)
+        duration = self.config.control_dt if duration is None else float(duration)
+        n = self.config.substeps
+        joints = list(JOINT_DOFS)
+        self.deck_strikes = {"tail": False, "nose": False}
+        for i in range(n):
+            s = (i + 0.5) / n
+            q, dq = self.coordinates()
+            u = feedforward + kp * (q0 + s * (q1 - q0) - q[joints])
+            u = np.clip(u + kd * (dq0 + s * (dq1 - dq0) - dq[joints]), lo, hi)
+            self._apply_effort(u)
+            self.space.step(duration / n)
+        self.effort = u
+        self.time += duration
+
     # --------------------------------------------------------------- contacts
+    def _record_deck_strike(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        board = self.bodies["board"]
+        for point in arbiter.contact_point_set.points:
+            end = "tail" if board.world_to_local(point.point_a).x < 0 else "nose"
+            self.deck_strikes[end] = True
+
     def touching(self) -> dict[str, bool]:
         """Which contacts touch now: wheels and the deck on the ground, feet on the deck."""
         out = {}

@@ -101,6 +101,10 @@ def test_tail_strike_bounces_with_the_restitution():
             break
     assert before is not None and before < -1.0
     assert after / -before == pytest.approx(P.tail_restitution, rel=0.1)
+    # the strike is recorded even though the tail is off the ground again
+    assert sim.deck_strikes == {"tail": True, "nose": False}
+    sim.step(np.zeros(5))
+    assert sim.deck_strikes == {"tail": False, "nose": False}
 
 
 def test_contact_materials_carry_the_model_numbers():
@@ -147,3 +151,24 @@ def test_foot_on_deck_sticks_below_mu_n_and_slides_above(push_ratio, slides):
         assert speed == pytest.approx(expected, rel=0.05)
     else:  # pymunk's iterative friction creeps a little; sliding would reach 0.46 m/s
         assert abs(speed) < 0.02
+
+
+def test_physics_rate_pd_tracks_tighter_than_control_rate(so):
+    """Stiff gains are stable at the physics rate and track the reference better."""
+    from ollie_env.control import PHYSICS_RATE_GAINS, TrackingGains
+    from ollie_env.replay import replay
+
+    board = so.body("board")
+
+    def board_rms(run):
+        err = np.linalg.norm(run.body_pos[:, 0] - so["body_pos"][:, board], axis=1)
+        return float(np.sqrt(np.mean(err**2)))
+
+    control = replay(so, TrackingGains())
+    physics = replay(so, PHYSICS_RATE_GAINS)
+    stiff = PHYSICS_RATE_GAINS
+    stiff_at_control_rate = replay(
+        so, TrackingGains(stiff.hinge_kp, stiff.hinge_kd, stiff.leg_kp, stiff.leg_kd)
+    )
+    assert board_rms(physics) < 0.75 * board_rms(control)
+    assert board_rms(stiff_at_control_rate) > board_rms(physics)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ollie_env import metrics
+from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.model import JOINT_DOFS
 from ollie_env.reference import ReferenceMotion
 from ollie_env.replay import (
@@ -68,7 +69,7 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
 def check_reference(ref: ReferenceMotion, gains: TrackingGains | None = None) -> list[CheckRow]:
     return [
         evaluate(ref, replay(ref, None), "open loop"),
-        evaluate(ref, replay(ref, gains or TrackingGains()), "tracking"),
+        evaluate(ref, replay(ref, gains or PHYSICS_RATE_GAINS), "tracking"),
     ]
 
 

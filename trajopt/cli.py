@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ollie_env import metrics
+from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
 
 from .settings import MANOEUVRES, build_settings, load_config_file
@@ -54,10 +55,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = sub.add_parser("check", help="replay references in the pymunk simulator")
     check.add_argument("references", nargs="+", type=Path)
-    check.add_argument("--hinge-kp", type=float, default=300.0)
-    check.add_argument("--hinge-kd", type=float, default=30.0)
-    check.add_argument("--leg-kp", type=float, default=3000.0)
-    check.add_argument("--leg-kd", type=float, default=300.0)
+    check.add_argument("--hinge-kp", type=float, default=PHYSICS_RATE_GAINS.hinge_kp)
+    check.add_argument("--hinge-kd", type=float, default=PHYSICS_RATE_GAINS.hinge_kd)
+    check.add_argument("--leg-kp", type=float, default=PHYSICS_RATE_GAINS.leg_kp)
+    check.add_argument("--leg-kd", type=float, default=PHYSICS_RATE_GAINS.leg_kd)
+    check.add_argument(
+        "--pd-rate",
+        choices=("physics", "control"),
+        default=PHYSICS_RATE_GAINS.rate,
+        help="run the PD loop at every physics substep (default) or once per control step",
+    )
     check.add_argument(
         "--video",
         type=Path,
@@ -177,7 +184,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     from .check import check_reference, format_rows, write_replay_gif
 
-    gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd)
+    gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd, args.pd_rate)
     if args.video is not None and args.video.suffix.lower() not in ("", ".gif"):
         raise ValueError(f"--video must be a .gif file or a folder, got {args.video}")
     failed = False
