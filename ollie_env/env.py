@@ -375,14 +375,10 @@ class OllieEnv(gym.Env):
 
     def _read_state(self) -> dict[str, Any]:
         body = self.sim.body_state()
-        q, dq = self.sim.coordinates()
-        joints = list(JOINT_DOFS)
-        return {
-            "body": body,
-            "q": q[joints],
-            "dq": dq[joints],
-            "geometry": self.sim.contact_geometry(),
-        }
+        pos, angle = body["pos"], body["angle"]
+        q, dq = ft.joint_coordinates(self.params, pos, angle, body["vel"], body["omega"])
+        geometry = ft.contact_geometry(self.params, self.ground, pos, angle)
+        return {"body": body, "q": q, "dq": dq, "geometry": geometry}
 
     def _contacts(self) -> np.ndarray:
         g = self._state["geometry"]

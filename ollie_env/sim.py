@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+from . import features
 from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
 
@@ -316,35 +317,13 @@ class OllieSim:
 
     def wheel_heights(self) -> np.ndarray:
         """Height of each wheel's contact point above the ground beneath it [m]."""
-        out = []
-        for wheel in self.wheels:
-            centre = wheel.body.local_to_world(wheel.offset)
-            bottom = np.array([centre[0], centre[1] - WHEEL_RADIUS])
-            out.append(bottom[1] - float(self.ground.height_at(bottom[0])))
-        return np.array(out)
+        return self.contact_geometry()["wheel_gap"]
 
     def contact_geometry(self) -> dict[str, np.ndarray]:
         """Contact-point geometry of the current state, cheaply (no collision queries).
 
-        ``wheel_gap`` (2,): each wheel's height above the ground beneath it [m];
-        ``tail_gap``, ``nose_gap``: the deck ends' heights above the ground [m];
-        ``feet_deck`` (2, 2): each foot point in the deck frame (x along the
-        deck from its centre, y along the deck normal) [m].
+        See :func:`ollie_env.features.contact_geometry`: the model's contact
+        points (wheels, deck ends) above the ground and the feet in the deck frame.
         """
-        p = self.params
-        board = self.bodies["board"]
-        half = p.deck_length / 2
-        ends = np.array([board.local_to_world((-half, 0.0)), board.local_to_world((half, 0.0))])
-        end_gap = ends[:, 1] - self.ground.height_at(ends[:, 0])
-        c, s = np.cos(board.angle), np.sin(board.angle)
-        origin = np.array(board.position)
-        feet = np.zeros((2, 2))
-        for i, name in enumerate(("back_lower_leg", "front_lower_leg")):
-            rel = np.array(self.bodies[name].local_to_world((p.lower_leg_length / 2, 0.0))) - origin
-            feet[i] = (c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1])
-        return {
-            "wheel_gap": self.wheel_heights(),
-            "tail_gap": float(end_gap[0]),
-            "nose_gap": float(end_gap[1]),
-            "feet_deck": feet,
-        }
+        state = self.body_state()
+        return features.contact_geometry(self.params, self.ground, state["pos"], state["angle"])

@@ -223,3 +223,21 @@ def test_bad_keyword_values_are_clear_errors():
         gym.make("Ollie-v0", obs_noise=-1.0)
     with pytest.raises(KeyError, match="nope"):
         gym.make("Ollie-v0", params={"nope": 1.0})
+
+
+def test_record_video_wrapper_writes_an_mp4(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(
+        gym.make("Ollie-v0", render_mode="rgb_array", reference_state_init=False),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda episode: True,
+        disable_logger=True,
+    )
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(5))
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
