@@ -126,9 +126,9 @@ class OllieEnv(gym.Env):
     The simulator is set to a reference node (every body's position and
     velocity). With ``reference_state_init=True`` (default) the node is drawn
     uniformly from the reference's nodes that leave at least one step;
-    otherwise it is the first node. ``init_noise`` [m/s] pushes the whole
-    skater and board with a Gaussian random velocity of that standard
-    deviation per axis. ``obs_noise`` adds Gaussian noise (standard deviation
+    otherwise it is the first node. ``init_noise`` [m/s] pushes the rider
+    (not the board) horizontally with a Gaussian random velocity of that
+    standard deviation. ``obs_noise`` adds Gaussian noise (standard deviation
     in the observation's SI units) to the non-flag entries.
 
     ## Episode End
@@ -278,10 +278,12 @@ class OllieEnv(gym.Env):
         self.sim = OllieSim(self.params, self.ground, self.sim_config)
         self.sim.set_state_from_reference(self.reference, node)
         if self.init_noise > 0:
-            # a push: the same random velocity for every body, so the joints stay consistent
-            push = self.np_random.normal(0.0, self.init_noise, 2)
-            for body in self.sim.bodies.values():
-                body.velocity = (body.velocity[0] + push[0], body.velocity[1] + push[1])
+            # a horizontal push of the rider (every rider body alike, so the
+            # joints stay consistent), which the feet must resist on the deck
+            push = float(self.np_random.normal(0.0, self.init_noise))
+            for name, body in self.sim.bodies.items():
+                if name != "board":
+                    body.velocity = (body.velocity[0] + push, body.velocity[1])
         self.node = self.start_node = node
         self._off_board_steps = 0
         self._wheel_gaps = []

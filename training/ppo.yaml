@@ -7,7 +7,7 @@ default:
     feedforward: true
     reference_state_init: true
     early_termination: true
-    init_noise: 0.75        # m/s push at reset (std per axis)
+    init_noise: 0.75        # m/s horizontal push of the rider at reset (std)
     obs_noise: 0.0
   eval_env:                 # overrides of env for evaluation: from the first node
     reference_state_init: false
@@ -29,7 +29,7 @@ default:
     n_envs: 4               # SubprocVecEnv workers
     timesteps: 2000000
     eval_freq: 20000        # total env steps between evaluations
-    eval_episodes: 10
+    eval_episodes: 20
     checkpoint_freq: 100000 # total env steps between checkpoints
     norm_reward: true
 SO: {}
