@@ -76,3 +76,18 @@ def test_failed_write_leaves_no_file(ref, tmp_path, monkeypatch):
 def test_interpolation_hits_nodes(ref):
     t = ref["t"][[3, 7]]
     assert np.allclose(ref.interpolate(t, "q"), ref["q"][[3, 7]])
+
+
+def test_atomic_write_leaves_nothing_behind_on_failure(tmp_path):
+    from ollie_env.atomic import atomic_path
+
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+    with atomic_path(target) as tmp:
+        tmp.write_text("new")
+    assert target.read_text() == "new" and (target.stat().st_mode & 0o777) == 0o644

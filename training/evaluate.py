@@ -4,7 +4,8 @@ Runs the deterministic policy for N seeded episodes from the reference's first
 node (the run's evaluation settings: no reference-state initialisation, the
 run's random push at reset), prints and saves the ollie success rate, the
 height reached against the reference's, landing, tracking errors, return and
-length, and writes a GIF of the median-return episode with the reference ghost.
+length, and writes a GIF (or MP4) of the median-return episode with the reference
+ghost.
 ``--baseline`` evaluates the zero action on the same episodes too (PD tracking
 of the reference, with its feedforward when the run uses it), so the policy's
 gain over plain tracking is visible.
@@ -14,14 +15,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from ollie_env.atomic import atomic_path, write_text_atomic
 
 from .artifacts import TrainedPolicy
 from .config import env_kwargs
@@ -35,7 +36,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("model", type=Path, help="model .zip (its normaliser lies beside it)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
-    parser.add_argument("--video", type=Path, help="GIF of the median-return episode")
+    parser.add_argument("--video", type=Path, help="GIF or MP4 of the median-return episode")
     parser.add_argument("--out", type=Path, help="JSON results (default: MODEL.eval.json)")
     parser.add_argument("--baseline", action="store_true", help="also evaluate the zero action")
     return parser.parse_args(argv)
@@ -59,34 +60,33 @@ def format_summary(name: str, s: dict[str, float]) -> str:
     )
 
 
-def write_json_atomic(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def check_video_suffix(path: Path) -> str:
+    """``.gif`` (always) or ``.mp4`` (needs imageio-ffmpeg); anything else is an error."""
+    suffix = path.suffix.lower()
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise ValueError(
+                "--video .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg)"
+            ) from None
+        return suffix
+    if suffix != ".gif":
+        raise ValueError(f"--video must end in .gif or .mp4, got {path}")
+    return suffix
 
 
 def write_video(path: Path, policy: Policy, kwargs: dict[str, Any], seed: int) -> None:
     import imageio.v3 as iio
 
-    if path.suffix.lower() != ".gif":
-        raise ValueError(f"--video must end in .gif, got {path}")
+    suffix = check_video_suffix(path)
     env = gym.make("Ollie-v0", render_mode="rgb_array", **kwargs)
     record = run_episode(env, policy, seed, record_frames=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".gif")
-    os.close(fd)
-    try:
-        iio.imwrite(tmp, record.frames, duration=40, loop=0)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        if suffix == ".gif":
+            iio.imwrite(tmp, record.frames, duration=40, loop=0)
+        else:
+            iio.imwrite(tmp, record.frames, fps=25, codec="libx264", macro_block_size=8)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,10 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         print("error: --episodes must be at least 1", file=sys.stderr)
         return 2
-    if args.video is not None and args.video.suffix.lower() != ".gif":
-        print(f"error: --video must end in .gif, got {args.video}", file=sys.stderr)
-        return 2
     try:
+        if args.video is not None:
+            check_video_suffix(args.video)
         policy = TrainedPolicy(args.model)
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -118,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         print(format_summary("baseline", base))
         result["zero_action_baseline"] = base
     out = args.out or args.model.with_suffix(".eval.json")
-    write_json_atomic(out, result)
+    write_text_atomic(out, json.dumps(result, indent=2))
     print(f"wrote {out}")
     if args.video is not None:
         returns = np.array([r.episode_return for r in records])

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ollie_env import metrics
+from ollie_env.atomic import atomic_path
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.model import JOINT_DOFS
 from ollie_env.reference import ReferenceMotion
@@ -111,14 +110,6 @@ def write_replay_gif(ref: ReferenceMotion, run: Replay, path: Path, title: str) 
         )
         right = renderer.draw(ref_pos[k], ref_angle[k], caption="reference")
         frames.append(np.concatenate([left, right], axis=1))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".gif")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         iio.imwrite(tmp, frames, duration=40, loop=0)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return Path(path)

@@ -8,8 +8,6 @@ are in :func:`ollie_env.metrics.peak_grf_bw`.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -20,6 +18,7 @@ import numpy as np  # noqa: E402
 
 from ollie_env import kinematics as kin  # noqa: E402
 from ollie_env import metrics  # noqa: E402
+from ollie_env.atomic import atomic_path, write_text_atomic  # noqa: E402
 from ollie_env.literature import citation, grf_bands  # noqa: E402
 from ollie_env.reference import ReferenceMotion  # noqa: E402
 
@@ -28,16 +27,11 @@ FORCE_SCALE = 0.08  # m of arrow per BW
 
 def _save(fig: plt.Figure, path: Path) -> Path:
     """Write a figure atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
-        Path(tmp).unlink(missing_ok=True)
     return path
 
 
@@ -244,15 +238,8 @@ def animation(ref: ReferenceMotion, path: Path, fps: int = 25) -> Path:
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
         plt.close(fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".gif", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
     return path
 
 
@@ -364,13 +351,7 @@ def summary_markdown(
         for p in paths:
             lines.append(f"![{p.stem}]({p.name})")
         lines.append("")
-    out = folder / "summary.md"
-    fd, tmp = tempfile.mkstemp(prefix=".summary.", suffix=".md", dir=folder)
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(lines))
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, out)
-    return out
+    return write_text_atomic(folder / "summary.md", "\n".join(lines))
 
 
 def write_report(refs: list[ReferenceMotion], folder: Path, animation: bool = True) -> list[Path]:
