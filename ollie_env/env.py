@@ -22,6 +22,7 @@ from .success import ollie_outcome
 MANOEUVRES = ("SO", "RO", "OD", "OU")
 CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
 
+REWARD_TERMS = ("pose", "velocity", "end_effector", "board", "board_velocity", "com")
 #: Reward weights (they sum to one) and kernel scales: r_i = exp(-scale_i * e_i).
 DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
     "pose": 0.25,
@@ -204,6 +205,7 @@ class OllieEnv(gym.Env):
         self.render_mode = render_mode
         self.reward_weights = _merge("reward_weights", DEFAULT_REWARD_WEIGHTS, reward_weights)
         self.reward_scales = _merge("reward_scales", DEFAULT_REWARD_SCALES, reward_scales)
+        self._scale_vector = np.array([self.reward_scales[n] for n in REWARD_TERMS])
         base = SkaterParams.from_dict(self.reference.meta["params"]).to_dict()
         self.params = SkaterParams.from_dict({**base, **dict(params or {})})
         self.ground = Ground.from_settings(self.reference.meta.get("settings", {}))
@@ -310,7 +312,7 @@ class OllieEnv(gym.Env):
         self._wheel_gaps.append(state["geometry"]["wheel_gap"])
         finite = all(np.all(np.isfinite(v)) for v in state["body"].values())
         terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
-        reward = float(sum(self.reward_weights[n] * terms[n] for n in terms))
+        reward = sum(self.reward_weights[n] * terms[n] for n in REWARD_TERMS)
         fall = self._termination_reason(state) if finite else "non-finite state"
         terminated = fall is not None and (self.early_termination or not finite)
         truncated = not terminated and self.node >= self.last_node
@@ -380,10 +382,15 @@ class OllieEnv(gym.Env):
         pos, angle = body["pos"], body["angle"]
         q, dq = ft.joint_coordinates(self.params, pos, angle, body["vel"], body["omega"])
         geometry = ft.contact_geometry(self.params, self.ground, pos, angle)
-        return {"body": body, "q": q, "dq": dq, "geometry": geometry}
+        state = {"body": body, "q": q, "dq": dq, "geometry": geometry}
+        state["contacts"] = self._contacts_of(geometry)
+        return state
 
     def _contacts(self) -> np.ndarray:
-        g = self._state["geometry"]
+        """Contact flags of the current state (``CONTACT_NAMES`` order)."""
+        return self._state["contacts"]
+
+    def _contacts_of(self, g: dict[str, Any]) -> np.ndarray:
         feet_gap = g["feet_deck"][:, 1]
         half = self.params.deck_length / 2
         on_deck = np.abs(g["feet_deck"][:, 0]) <= half
@@ -405,19 +412,24 @@ class OllieEnv(gym.Env):
 
     def _reward_terms(self, state: dict[str, Any]) -> dict[str, float]:
         k, body, half = self.node, state["body"], self.params.deck_length / 2
-        pos, angle = body["pos"], body["angle"]
-        b = ft.BOARD
-        errors = {
-            "pose": np.sum((state["q"] - self.ref_q[k]) ** 2),
-            "velocity": np.sum((state["dq"] - self.ref_dq[k]) ** 2),
-            "end_effector": np.sum((state["geometry"]["feet_deck"] - self.ref_feet[k]) ** 2),
-            "board": np.sum((pos[b] - self.ref_pos[k, b]) ** 2)
-            + (half * (angle[b] - self.ref_angle[k, b])) ** 2,
-            "board_velocity": np.sum((body["vel"][b] - self.ref_vel[k, b]) ** 2)
-            + (half * (body["omega"][b] - self.ref_omega[k, b])) ** 2,
-            "com": np.sum((ft.rider_com(self.params, pos) - self.ref_com[k]) ** 2),
-        }
-        return {n: float(np.exp(-self.reward_scales[n] * errors[n])) for n in self.reward_weights}
+        pos, angle, b = body["pos"], body["angle"], ft.BOARD
+        d_board = pos[b] - self.ref_pos[k, b]
+        d_vel = body["vel"][b] - self.ref_vel[k, b]
+        d_com = ft.rider_com(self.params, pos) - self.ref_com[k]
+        d_feet = (state["geometry"]["feet_deck"] - self.ref_feet[k]).ravel()
+        d_q, d_dq = state["q"] - self.ref_q[k], state["dq"] - self.ref_dq[k]
+        errors = np.array(
+            [
+                d_q @ d_q,
+                d_dq @ d_dq,
+                d_feet @ d_feet,
+                d_board @ d_board + (half * (angle[b] - self.ref_angle[k, b])) ** 2,
+                d_vel @ d_vel + (half * (body["omega"][b] - self.ref_omega[k, b])) ** 2,
+                d_com @ d_com,
+            ]
+        )
+        values = np.exp(-self._scale_vector * errors).tolist()
+        return dict(zip(REWARD_TERMS, values))
 
     def _tracking_error(self, state: dict[str, Any]) -> dict[str, float]:
         """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference."""
@@ -430,7 +442,7 @@ class OllieEnv(gym.Env):
     def _termination_reason(self, state: dict[str, Any]) -> str | None:
         pos, angle = state["body"]["pos"], state["body"]["angle"]
         pelvis = pos[ft.PELVIS]
-        if pelvis[1] - float(self.ground.height_at(pelvis[0])) < (
+        if pelvis[1] - self.ground.level_at(pelvis[0]) < (
             self.min_pelvis_height - FALL_PELVIS_DROP
         ):
             return "pelvis too low"
@@ -462,7 +474,7 @@ class OllieEnv(gym.Env):
         before, after = self.ground.levels()
         edge = np.clip(self.ground.edge_x - board_x, -5.0, 5.0) if self.ground.height > 0 else 5.0
         parts = [
-            [pos[b, 1] - float(self.ground.height_at(board_x)), angle[b], *vel[b], omega[b]],
+            [pos[b, 1] - self.ground.level_at(board_x), angle[b], *vel[b], omega[b]],
             [*(pos[pv] - pos[b]), angle[pv], *(vel[pv] - vel[b]), omega[pv]],
             s["q"],
             s["dq"],

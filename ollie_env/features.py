@@ -7,6 +7,8 @@ up, SI units), in ``BODY_NAMES`` order, optionally with a leading time axis.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .model import BODY_NAMES, SkaterParams
@@ -51,26 +53,29 @@ def joint_coordinates(
 
     Torso angle relative to the pelvis, each hip angle (upper leg relative to
     the pelvis, plus pi/2) [rad] and each leg extension [m], and their rates.
+    Scalar arithmetic: this runs every environment step.
     """
-    q, dq = np.zeros(5), np.zeros(5)
-    pelvis = PELVIS
-    q[0] = angle[TORSO] - angle[pelvis]
-    dq[0] = omega[TORSO] - omega[pelvis]
-    c, s = np.cos(angle[pelvis]), np.sin(angle[pelvis])
+    pos, vel = pos.tolist(), vel.tolist()
+    angle, omega = angle.tolist(), omega.tolist()
+    th_p, w_p = angle[PELVIS], omega[PELVIS]
+    (px, py), (pvx, pvy) = pos[PELVIS], vel[PELVIS]
     half = params.pelvis_length / 2
-    for i, (upper, lower, sign) in enumerate(((3, 4, -1.0), (5, 6, 1.0))):
-        q[1 + 2 * i] = angle[upper] - angle[pelvis] + np.pi / 2
-        dq[1 + 2 * i] = omega[upper] - omega[pelvis]
-        arm = sign * half * np.array([c, s])
-        hip = pos[pelvis] + arm
-        hip_vel = vel[pelvis] + omega[pelvis] * np.array([-arm[1], arm[0]])
-        axis = np.array([np.cos(angle[upper]), np.sin(angle[upper])])
-        rel = pos[lower] - hip
-        q[2 + 2 * i] = rel @ axis - params.lower_leg_length / 2
-        dq[2 + 2 * i] = (vel[lower] - hip_vel) @ axis + omega[upper] * (
-            rel @ np.array([-axis[1], axis[0]])
+    q = [angle[TORSO] - th_p]
+    dq = [omega[TORSO] - w_p]
+    for upper, lower, sign in ((3, 4, -1.0), (5, 6, 1.0)):
+        q.append(angle[upper] - th_p + math.pi / 2)
+        dq.append(omega[upper] - w_p)
+        ax, ay = sign * half * math.cos(th_p), sign * half * math.sin(th_p)
+        hip_vx, hip_vy = pvx - w_p * ay, pvy + w_p * ax
+        ux, uy = math.cos(angle[upper]), math.sin(angle[upper])
+        rx, ry = pos[lower][0] - px - ax, pos[lower][1] - py - ay
+        q.append(rx * ux + ry * uy - params.lower_leg_length / 2)
+        dq.append(
+            (vel[lower][0] - hip_vx) * ux
+            + (vel[lower][1] - hip_vy) * uy
+            + omega[upper] * (-rx * uy + ry * ux)
         )
-    return q, dq
+    return np.array(q), np.array(dq)
 
 
 def contact_geometry(params: SkaterParams, ground, pos: np.ndarray, angle: np.ndarray) -> dict:
@@ -79,22 +84,30 @@ def contact_geometry(params: SkaterParams, ground, pos: np.ndarray, angle: np.nd
     ``wheel_gap`` (2,): each wheel's contact point above the ground beneath it
     [m]; ``tail_gap``, ``nose_gap``: the deck ends' heights above the ground
     [m]; ``feet_deck`` (2, 2): each foot point in the deck frame [m].
+    Scalar arithmetic: this runs every environment step.
     """
-    c, s = np.cos(angle[BOARD]), np.sin(angle[BOARD])
+    bx, by = pos[BOARD].tolist()
+    c, s = math.cos(angle[BOARD]), math.sin(angle[BOARD])
     half_wb, half_deck = params.wheelbase / 2, params.deck_length / 2
-    local = np.array(
-        [
-            [-half_wb, -params.ground_clearance],
-            [half_wb, -params.ground_clearance],
-            [-half_deck, 0.0],
-            [half_deck, 0.0],
-        ]
-    )
-    world = pos[BOARD] + local @ np.array([[c, s], [-s, c]])
-    gaps = world[:, 1] - ground.height_at(world[:, 0])
+    gaps = []
+    for lx, ly in (
+        (-half_wb, -params.ground_clearance),
+        (half_wb, -params.ground_clearance),
+        (-half_deck, 0.0),
+        (half_deck, 0.0),
+    ):
+        x, y = bx + c * lx - s * ly, by + s * lx + c * ly
+        gaps.append(y - ground.level_at(x))
+    half_leg = params.lower_leg_length / 2
+    feet = []
+    for leg in LOWER_LEGS:
+        a = float(angle[leg])
+        fx = pos[leg, 0] + half_leg * math.cos(a) - bx
+        fy = pos[leg, 1] + half_leg * math.sin(a) - by
+        feet.append((c * fx + s * fy, -s * fx + c * fy))
     return {
-        "wheel_gap": gaps[:2],
-        "tail_gap": float(gaps[2]),
-        "nose_gap": float(gaps[3]),
-        "feet_deck": feet_deck(params, pos, angle),
+        "wheel_gap": np.array(gaps[:2]),
+        "tail_gap": gaps[2],
+        "nose_gap": gaps[3],
+        "feet_deck": np.array(feet),
     }

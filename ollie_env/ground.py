@@ -33,5 +33,11 @@ class Ground:
         return (self.height, 0.0) if self.step_down else (0.0, self.height)
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Ground height [m] under each x [m]."""
         before, after = self.levels()
         return np.where(np.asarray(x) < self.edge_x, before, after)
+
+    def level_at(self, x: float) -> float:
+        """Ground height [m] under one x [m] (the scalar form of :meth:`height_at`)."""
+        before, after = self.levels()
+        return before if x < self.edge_x else after
