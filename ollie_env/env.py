@@ -25,9 +25,9 @@ CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
 REWARD_TERMS = ("pose", "velocity", "end_effector", "board", "board_velocity", "com")
 #: Reward weights (they sum to one) and kernel scales: r_i = exp(-scale_i * e_i).
 DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
-    "pose": 0.25,
+    "pose": 0.20,
     "velocity": 0.05,
-    "end_effector": 0.15,
+    "end_effector": 0.20,
     "board": 0.30,
     "board_velocity": 0.10,
     "com": 0.15,
@@ -35,7 +35,7 @@ DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
 DEFAULT_REWARD_SCALES: dict[str, float] = {
     "pose": 2.0,
     "velocity": 0.1,
-    "end_effector": 40.0,
+    "end_effector": 400.0,
     "board": 20.0,
     "board_velocity": 0.5,
     "com": 10.0,
@@ -114,9 +114,9 @@ class OllieEnv(gym.Env):
 
     | term | e_i | w_i | k_i |
     |---|---|---|---|
-    | pose | squared joint-coordinate error, summed [rad^2, m^2] | 0.25 | 2 |
+    | pose | squared joint-coordinate error, summed [rad^2, m^2] | 0.20 | 2 |
     | velocity | squared joint-rate error, summed | 0.05 | 0.1 |
-    | end_effector | squared foot-position error in the deck frame, summed [m^2] | 0.15 | 40 |
+    | end_effector | squared foot-position error in the deck frame, summed [m^2] | 0.20 | 400 |
     | board | squared board-centre error plus (deck half-length * pitch error)^2 [m^2] | 0.30 | 20 |
     | board_velocity | squared board-velocity error plus (half-length * spin error)^2 | 0.10 | 0.5 |
     | com | squared rider centre-of-mass error [m^2] | 0.15 | 10 |
