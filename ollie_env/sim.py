@@ -26,6 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+try:  # Chipmunk's C API: three times faster than pymunk's Python properties
+    from pymunk._chipmunk import lib as _chipmunk
+except ImportError:  # pragma: no cover - a pymunk without the cffi module
+    _chipmunk = None
+
 from . import features
 from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
@@ -71,6 +76,8 @@ class OllieSim:
         self.space.collision_slop = COLLISION_SLOP
         self.time = 0.0
         self.effort = np.zeros(5)
+        #: use Chipmunk's C API for the per-substep work (bit-identical results)
+        self.fast = _chipmunk is not None
         self._build_ground()
         self._build_bodies()
         self._build_joints()
@@ -181,7 +188,19 @@ class OllieSim:
         self.time = float(ref["t"][node])
 
     def body_state(self) -> dict[str, np.ndarray]:
+        """Every body's centre-of-mass state (``BODY_NAMES`` order, SI, world frame)."""
         bodies = [self.bodies[n] for n in BODY_NAMES]
+        if self.fast:
+            c = _chipmunk
+            handles = [body._body for body in bodies]
+            pos = [c.cpBodyGetPosition(h) for h in handles]
+            vel = [c.cpBodyGetVelocity(h) for h in handles]
+            return {
+                "pos": np.array([(v.x, v.y) for v in pos]),
+                "angle": np.array([c.cpBodyGetAngle(h) for h in handles]),
+                "vel": np.array([(v.x, v.y) for v in vel]),
+                "omega": np.array([c.cpBodyGetAngularVelocity(h) for h in handles]),
+            }
         return {
             "pos": np.array([tuple(b.position) for b in bodies]),
             "angle": np.array([b.angle for b in bodies]),
@@ -226,12 +245,25 @@ class OllieSim:
         """
         b = self.bodies
         tau_t, tau_b, f_b, tau_f, f_f = (float(v) for v in u)
-        b["torso"].torque = tau_t
-        b["pelvis"].torque = -tau_t - tau_b - tau_f
-        for upper, lower, tau, force in (
+        legs = (
             (b["back_upper_leg"], b["back_lower_leg"], tau_b, f_b),
             (b["front_upper_leg"], b["front_lower_leg"], tau_f, f_f),
-        ):
+        )
+        if self.fast:
+            c = _chipmunk
+            c.cpBodySetTorque(b["torso"]._body, tau_t)
+            c.cpBodySetTorque(b["pelvis"]._body, -tau_t - tau_b - tau_f)
+            for upper, lower, tau, force in legs:
+                angle = c.cpBodyGetAngle(upper._body)
+                fx, fy = force * math.cos(angle), force * math.sin(angle)
+                p, o = c.cpBodyGetPosition(lower._body), c.cpBodyGetPosition(upper._body)
+                c.cpBodySetForce(lower._body, (fx, fy))
+                c.cpBodySetForce(upper._body, (-fx, -fy))
+                c.cpBodySetTorque(upper._body, tau - ((p.x - o.x) * fy - (p.y - o.y) * fx))
+            return
+        b["torso"].torque = tau_t
+        b["pelvis"].torque = -tau_t - tau_b - tau_f
+        for upper, lower, tau, force in legs:
             angle = upper.angle
             fx, fy = force * math.cos(angle), force * math.sin(angle)
             px, py = lower.position

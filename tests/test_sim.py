@@ -172,3 +172,16 @@ def test_physics_rate_pd_tracks_tighter_than_control_rate(so):
     )
     assert board_rms(physics) < 0.75 * board_rms(control)
     assert board_rms(stiff_at_control_rate) > board_rms(physics)
+
+
+def test_c_api_fast_path_is_bit_identical_to_the_properties(so):
+    states = []
+    for fast in (True, False):
+        sim = OllieSim()
+        sim.fast = fast
+        sim.set_state_from_reference(so, 0)
+        for k in range(so.nodes - 1):
+            sim.step(so["u"][k] * 1.05, so["t"][k + 1] - so["t"][k])
+        states.append(sim.body_state())
+    for key in states[0]:
+        np.testing.assert_array_equal(states[0][key], states[1][key])
