@@ -43,6 +43,8 @@ DEFAULT_REWARD_SCALES: dict[str, float] = {
 #: PD mode: an action of +-1 moves a joint target this far from the reference.
 PD_RANGE_HINGE = 0.5  # rad
 PD_RANGE_LEG = 0.1  # m
+LOOKAHEAD = (1, 3)  # reference steps ahead in the observation
+OBS_SIZE = 50
 CONTACT_TOL = 3e-3  # m: a gap below this counts as touching
 OFF_BOARD_GAP = 0.10  # m: a foot this far above the deck (or past its ends) has left it
 LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stretch
@@ -253,7 +255,17 @@ class OllieEnv(gym.Env):
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
         self.reference_peak = peak_wheel_height(ref)
         self.max_off_board = _longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN
-        self.last_node = ref.nodes - 1
+        self.last_node = last = ref.nodes - 1
+        before, after = self.ground.levels()
+        self._step_rise = after - before
+        rows = []
+        for k in range(ref.nodes):
+            row = [np.sin(np.pi * k / last), np.cos(np.pi * k / last)]
+            for ahead in LOOKAHEAD:
+                j = min(k + ahead, last)
+                row += [*self.ref_q[j], *self.ref_pos[j, ft.BOARD], self.ref_angle[j, ft.BOARD]]
+            rows.append(row)
+        self._node_features = np.array(rows)
 
     def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
         """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
@@ -470,28 +482,29 @@ class OllieEnv(gym.Env):
         s = self._state
         pos, angle, vel, omega = (s["body"][k] for k in ("pos", "angle", "vel", "omega"))
         b, pv = ft.BOARD, ft.PELVIS
-        board_x = pos[b, 0]
-        before, after = self.ground.levels()
-        edge = np.clip(self.ground.edge_x - board_x, -5.0, 5.0) if self.ground.height > 0 else 5.0
-        parts = [
-            [pos[b, 1] - self.ground.level_at(board_x), angle[b], *vel[b], omega[b]],
-            [*(pos[pv] - pos[b]), angle[pv], *(vel[pv] - vel[b]), omega[pv]],
-            s["q"],
-            s["dq"],
-            s["geometry"]["feet_deck"].ravel(),
-            [edge, after - before],
-            self._contacts().astype(float),
-            [np.sin(np.pi * self._phase()), np.cos(np.pi * self._phase())],
-        ]
-        for ahead in (1, 3):
-            j = min(self.node + ahead, self.last_node)
-            parts.append(self.ref_q[j])
-            parts.append(self.ref_pos[j, b] - pos[b])
-            parts.append([self.ref_angle[j, b] - angle[b]])
-        obs = np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
+        obs = np.empty(OBS_SIZE)
+        obs[0] = pos[b, 1] - self.ground.level_at(pos[b, 0])
+        obs[1] = angle[b]
+        obs[2:4] = vel[b]
+        obs[4] = omega[b]
+        obs[5:7] = pos[pv] - pos[b]
+        obs[7] = angle[pv]
+        obs[8:10] = vel[pv] - vel[b]
+        obs[10] = omega[pv]
+        obs[11:16] = s["q"]
+        obs[16:21] = s["dq"]
+        obs[21:25] = s["geometry"]["feet_deck"].ravel()
+        obs[25] = self.ground.edge_x - pos[b, 0] if self.ground.height > 0 else 5.0
+        obs[26] = self._step_rise
+        obs[27:32] = s["contacts"]
+        # per node, precomputed: the phase and the reference ahead; the board's
+        # own pose is subtracted from the reference's board pose
+        obs[32:] = self._node_features[self.node]
+        board_pose = (pos[b, 0], pos[b, 1], angle[b])
+        obs[39:42] -= board_pose
+        obs[47:50] -= board_pose
         if self.obs_noise > 0:
-            noise = self.np_random.normal(0.0, self.obs_noise, obs.shape)
-            obs = obs + noise * self._noise_mask
+            obs += self.np_random.normal(0.0, self.obs_noise, OBS_SIZE) * self._noise_mask
         space = self.observation_space
         return np.clip(obs, space.low, space.high).astype(np.float32)
 

@@ -195,6 +195,17 @@ def test_observation_layout_matches_the_docstring():
     np.testing.assert_array_equal(obs[27:32], [1, 1, 0, 1, 1])  # wheels and feet touch
     np.testing.assert_allclose(obs[32:34], [0.0, 1.0], atol=1e-7)  # phase 0
     np.testing.assert_allclose(obs[34:39], inner.ref_q[1], atol=1e-6)  # target 1 ahead
+    board_pos, board_angle = inner.ref_pos[0, 0], inner.ref_angle[0, 0]  # the start is the ref
+    np.testing.assert_allclose(obs[39:41], inner.ref_pos[1, 0] - board_pos, atol=1e-6)
+    np.testing.assert_allclose(obs[41], inner.ref_angle[1, 0] - board_angle, atol=1e-6)
+    np.testing.assert_allclose(obs[42:47], inner.ref_q[3], atol=1e-6)  # target 3 ahead
+    np.testing.assert_allclose(obs[47:49], inner.ref_pos[3, 0] - board_pos, atol=1e-6)
+    assert obs[25] == 5.0 and obs[26] == 0.0  # flat ground
+    od = gym.make("Ollie-v0", manoeuvre="OD", reference_state_init=False)
+    obs, _ = od.reset(seed=0)
+    ground = od.unwrapped.ground
+    assert obs[25] == pytest.approx(ground.edge_x - od.unwrapped.ref_pos[0, 0, 0], abs=1e-6)
+    assert obs[26] == pytest.approx(-ground.height)  # a step down
 
 
 def test_unknown_manoeuvre_is_a_clear_error():
