@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -322,7 +323,8 @@ class OllieEnv(gym.Env):
         self.node = k + 1
         self._state = state = self._read_state()
         self._wheel_gaps.append(state["geometry"]["wheel_gap"])
-        finite = all(np.all(np.isfinite(v)) for v in state["body"].values())
+        # NaN and infinity survive a sum: one check for every body quantity
+        finite = math.isfinite(sum(float(v.sum()) for v in state["body"].values()))
         terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
         reward = sum(self.reward_weights[n] * terms[n] for n in REWARD_TERMS)
         fall = self._termination_reason(state) if finite else "non-finite state"

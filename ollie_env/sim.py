@@ -235,7 +235,7 @@ class OllieSim:
         return q, dq
 
     # ---------------------------------------------------------------- actuate
-    def _apply_effort(self, u: np.ndarray) -> None:
+    def _apply_effort(self, u: tuple[float, ...]) -> None:
         """Set every body's force and torque for one physics step.
 
         pymunk zeroes forces after each step, so they are set, not added. A leg
@@ -244,7 +244,7 @@ class OllieSim:
         force at that point (a force and a moment about its centre).
         """
         b = self.bodies
-        tau_t, tau_b, f_b, tau_f, f_f = (float(v) for v in u)
+        tau_t, tau_b, f_b, tau_f, f_f = u
         legs = (
             (b["back_upper_leg"], b["back_lower_leg"], tau_b, f_b),
             (b["front_upper_leg"], b["front_lower_leg"], tau_f, f_f),
@@ -283,8 +283,9 @@ class OllieSim:
         duration = self.config.control_dt if duration is None else float(duration)
         dt = duration / self.config.substeps
         self.deck_strikes = {"tail": False, "nose": False}
+        effort = tuple(self.effort.tolist())
         for _ in range(self.config.substeps):
-            self._apply_effort(self.effort)
+            self._apply_effort(effort)
             self.space.step(dt)
         self.time += duration
 
@@ -316,7 +317,7 @@ class OllieSim:
             q, dq = self.coordinates()
             u = feedforward + kp * (q0 + s * (q1 - q0) - q[joints])
             u = np.clip(u + kd * (dq0 + s * (dq1 - dq0) - dq[joints]), lo, hi)
-            self._apply_effort(u)
+            self._apply_effort(tuple(u.tolist()))
             self.space.step(duration / n)
         self.effort = u
         self.time += duration
