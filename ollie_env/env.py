@@ -23,15 +23,24 @@ from .success import ollie_outcome
 MANOEUVRES = ("SO", "RO", "OD", "OU")
 CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
 
-REWARD_TERMS = ("pose", "velocity", "end_effector", "board", "board_velocity", "com")
+REWARD_TERMS = (
+    "pose",
+    "velocity",
+    "end_effector",
+    "board",
+    "board_velocity",
+    "com",
+    "contact",
+)
 #: Reward weights (they sum to one) and kernel scales: r_i = exp(-scale_i * e_i).
 DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
     "pose": 0.20,
     "velocity": 0.05,
     "end_effector": 0.20,
-    "board": 0.30,
+    "board": 0.25,
     "board_velocity": 0.10,
-    "com": 0.15,
+    "com": 0.10,
+    "contact": 0.10,
 }
 DEFAULT_REWARD_SCALES: dict[str, float] = {
     "pose": 2.0,
@@ -40,6 +49,7 @@ DEFAULT_REWARD_SCALES: dict[str, float] = {
     "board": 20.0,
     "board_velocity": 0.5,
     "com": 10.0,
+    "contact": 1.0,
 }
 #: PD mode: an action of +-1 moves a joint target this far from the reference.
 PD_RANGE_HINGE = 0.5  # rad
@@ -120,9 +130,10 @@ class OllieEnv(gym.Env):
     | pose | squared joint-coordinate error, summed [rad^2, m^2] | 0.20 | 2 |
     | velocity | squared joint-rate error, summed | 0.05 | 0.1 |
     | end_effector | squared foot-position error in the deck frame, summed [m^2] | 0.20 | 400 |
-    | board | squared board-centre error plus (deck half-length * pitch error)^2 [m^2] | 0.30 | 20 |
+    | board | squared board-centre error plus (deck half-length * pitch error)^2 [m^2] | 0.25 | 20 |
     | board_velocity | squared board-velocity error plus (half-length * spin error)^2 | 0.10 | 0.5 |
-    | com | squared rider centre-of-mass error [m^2] | 0.15 | 10 |
+    | com | squared rider centre-of-mass error [m^2] | 0.10 | 10 |
+    | contact | contact flags (wheels, tail, feet) that differ from the reference's | 0.10 | 1 |
 
     ``reward_weights`` and ``reward_scales`` override entries by name.
 
@@ -412,7 +423,8 @@ class OllieEnv(gym.Env):
             [
                 g["wheel_gap"][0] < CONTACT_TOL,
                 g["wheel_gap"][1] < CONTACT_TOL,
-                g["tail_gap"] < DECK_RADIUS + CONTACT_TOL,
+                # a strike within the step counts, though the tail is up again
+                g["tail_gap"] < DECK_RADIUS + CONTACT_TOL or self.sim.deck_strikes["tail"],
                 feet_gap[0] < CONTACT_TOL and on_deck[0],
                 feet_gap[1] < CONTACT_TOL and on_deck[1],
             ]
@@ -440,6 +452,7 @@ class OllieEnv(gym.Env):
                 d_board @ d_board + (half * (angle[b] - self.ref_angle[k, b])) ** 2,
                 d_vel @ d_vel + (half * (body["omega"][b] - self.ref_omega[k, b])) ** 2,
                 d_com @ d_com,
+                float(np.count_nonzero(state["contacts"] != self.ref_touching[k])),
             ]
         )
         values = np.exp(-self._scale_vector * errors).tolist()
