@@ -15,6 +15,7 @@ from ollie_env.reference import ReferenceMotion
 from ollie_env.replay import (
     Replay,
     TrackingGains,
+    contact_events,
     event_errors,
     reference_touching,
     replay,
@@ -35,6 +36,7 @@ class CheckRow:
     worst_event: float  # nodes; inf when an event is missing
     peak_height_ratio: float
     success: bool
+    worst_event_name: str = ""  # e.g. "back_foot touches"
 
     @property
     def meets_targets(self) -> bool:
@@ -49,8 +51,13 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
     joints = list(JOINT_DOFS)
     joint_rms = float(np.sqrt(np.mean((run.q[:, joints] - ref["q"][:, joints]) ** 2)))
     ref_touch, sim_touch = reference_touching(ref), replay_touching(run)
-    errors = [e for name in ref_touch for e in event_errors(ref_touch[name], sim_touch[name])]
-    worst = float("inf") if any(e is None for e in errors) else float(max(errors, default=0))
+    worst, worst_name = 0.0, ""
+    for name in ref_touch:
+        errors = event_errors(ref_touch[name], sim_touch[name])
+        for (node, kind), error in zip(contact_events(ref_touch[name]), errors):
+            error = float("inf") if error is None else float(error)
+            if error > worst:
+                worst, worst_name = error, f"{name} {kind} (node {node})"
     outcome = ollie_outcome(
         run.wheel_gap, run.foot_gap[-1], run.q[-1, 5] + run.q[-1, 6], metrics.peak_wheel_height(ref)
     )
@@ -62,6 +69,7 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
         worst,
         outcome.height_ratio,
         outcome.success,
+        worst_name,
     )
 
 
@@ -76,14 +84,14 @@ def format_rows(name: str, rows: list[CheckRow]) -> str:
     lines = [
         f"{name}",
         f"  {'mode':10s} {'board RMS':>10s} {'board max':>10s} "
-        f"{'joint RMS':>10s} {'events':>7s} {'height':>7s}  ollie",
+        f"{'joint RMS':>10s} {'events':>7s} {'height':>7s}  ollie  worst event",
     ]
     for r in rows:
         events = "missing" if np.isinf(r.worst_event) else f"{r.worst_event:.0f}"
         lines.append(
             f"  {r.mode:10s} {r.board_rms:9.3f}m {r.board_max:9.3f}m {r.joint_rms:10.3f} "
             f"{events:>7s} {r.peak_height_ratio:6.0%}  "
-            f"{'yes' if r.success else 'no'}"
+            f"{'yes' if r.success else 'no ':5s}  {r.worst_event_name}"
         )
     return "\n".join(lines)
 
