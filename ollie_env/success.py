@@ -62,5 +62,5 @@ def ollie_outcome(
     airborne = bool(np.any(lower > AIRBORNE_GAP))
     landed = bool(len(lower) and np.all(wheel_gap[-1] < LANDED_GAP))
     on_board = bool(np.all(np.abs(np.asarray(final_foot_gap)) < ON_BOARD_GAP)) and not fell
-    upright = abs(float(final_torso_angle) - np.pi / 2) < UPRIGHT_TOLERANCE and not fell
+    upright = bool(abs(float(final_torso_angle) - np.pi / 2) < UPRIGHT_TOLERANCE) and not fell
     return OllieOutcome(airborne, peak, peak / max(reference_peak, 1e-9), landed, on_board, upright)

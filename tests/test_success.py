@@ -47,3 +47,9 @@ def test_rider_off_the_board_or_fallen_fails():
     assert not tilted.upright and not tilted.success
     fell = ollie_outcome(wheel_gaps(0.3), np.zeros(2), np.pi / 2, REF_PEAK, fell=True)
     assert not fell.success
+
+
+def test_outcome_parts_are_plain_booleans():
+    outcome = ollie_outcome(wheel_gaps(0.3), np.zeros(2), np.pi / 2, REF_PEAK)
+    for part in ("airborne", "landed", "on_board", "upright"):
+        assert type(getattr(outcome, part)) is bool
