@@ -81,7 +81,8 @@ class SuccessEvalCallback(BaseCallback):
             self.logger.record(f"eval/{key}", summary[key])
         self.logger.record("eval/return_mean", summary["return_mean"])
         with self.log_path.open("a", newline="") as f:
-            csv.writer(f).writerow([f"{summary[k]:.6g}" for k in LOG_FIELDS])
+            row = [str(self.num_timesteps)] + [f"{summary[k]:.6g}" for k in LOG_FIELDS[1:]]
+            csv.writer(f).writerow(row)
         score = (summary["success_rate"], summary["return_mean"])
         improved = self.best is None or score > self.best
         if improved:
