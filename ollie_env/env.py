@@ -256,6 +256,7 @@ class OllieEnv(gym.Env):
         self.ref_q, self.ref_dq, self.ref_u = ref["q"][:, joints], ref["dq"][:, joints], ref["u"]
         self.ref_feet = ft.feet_deck(p, self.ref_pos, self.ref_angle)
         self.ref_com = ft.rider_com(p, self.ref_pos)
+        self._com_weights = ft.rider_com_weights(p)
         self.step_durations = np.diff(ref["t"])
         if np.any(self.step_durations <= 0):
             raise ReferenceError(f"{ref.source}: times must increase")
@@ -441,7 +442,7 @@ class OllieEnv(gym.Env):
         pos, angle, b = body["pos"], body["angle"], ft.BOARD
         d_board = pos[b] - self.ref_pos[k, b]
         d_vel = body["vel"][b] - self.ref_vel[k, b]
-        d_com = ft.rider_com(self.params, pos) - self.ref_com[k]
+        d_com = self._com_weights @ pos - self.ref_com[k]
         d_feet = (state["geometry"]["feet_deck"] - self.ref_feet[k]).ravel()
         d_q, d_dq = state["q"] - self.ref_q[k], state["dq"] - self.ref_dq[k]
         errors = np.array(

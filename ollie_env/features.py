@@ -40,10 +40,16 @@ def feet_deck(params: SkaterParams, pos: np.ndarray, angle: np.ndarray) -> np.nd
     return to_deck_frame(feet_world(params, pos, angle), pos[..., BOARD, :], angle[..., BOARD])
 
 
+def rider_com_weights(params: SkaterParams) -> np.ndarray:
+    """Weights (B,) whose product with body positions (B, 2) is the rider's centre of mass."""
+    masses = np.array(params.body_masses())
+    masses[BOARD] = 0.0
+    return masses / masses.sum()
+
+
 def rider_com(params: SkaterParams, pos: np.ndarray) -> np.ndarray:
     """The rider's centre of mass (board excluded), world frame (..., 2) [m]."""
-    masses = np.array(params.body_masses())[list(RIDER)]
-    return np.einsum("b,...bj->...j", masses, pos[..., list(RIDER), :]) / masses.sum()
+    return np.einsum("b,...bj->...j", rider_com_weights(params), pos)
 
 
 def joint_coordinates(

@@ -192,14 +192,19 @@ class OllieSim:
         bodies = [self.bodies[n] for n in BODY_NAMES]
         if self.fast:
             c = _chipmunk
-            handles = [body._body for body in bodies]
-            pos = [c.cpBodyGetPosition(h) for h in handles]
-            vel = [c.cpBodyGetVelocity(h) for h in handles]
+            rows = []
+            for body in bodies:
+                h = body._body
+                p, v = c.cpBodyGetPosition(h), c.cpBodyGetVelocity(h)
+                rows.append(
+                    (p.x, p.y, c.cpBodyGetAngle(h), v.x, v.y, c.cpBodyGetAngularVelocity(h))
+                )
+            table = np.array(rows)
             return {
-                "pos": np.array([(v.x, v.y) for v in pos]),
-                "angle": np.array([c.cpBodyGetAngle(h) for h in handles]),
-                "vel": np.array([(v.x, v.y) for v in vel]),
-                "omega": np.array([c.cpBodyGetAngularVelocity(h) for h in handles]),
+                "pos": table[:, 0:2],
+                "angle": table[:, 2],
+                "vel": table[:, 3:5],
+                "omega": table[:, 5],
             }
         return {
             "pos": np.array([tuple(b.position) for b in bodies]),
