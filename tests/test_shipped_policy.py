@@ -1,4 +1,4 @@
-"""The shipped SO policy loads, runs, and reproduces its published evaluation."""
+"""The shipped policies load, run, and reproduce their published evaluations."""
 
 from __future__ import annotations
 
@@ -14,17 +14,21 @@ from training.artifacts import TrainedPolicy  # noqa: E402
 from training.config import env_kwargs  # noqa: E402
 from training.evaluation import run_episode  # noqa: E402
 
-POLICY = Path(__file__).resolve().parents[1] / "training" / "policies" / "so"
+POLICIES = Path(__file__).resolve().parents[1] / "training" / "policies"
+SHIPPED = ("so", "ro")
 
 
-def test_shipped_policy_files_are_there():
-    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "evaluation.json"):
-        assert (POLICY / name).is_file(), name
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_policy_files_are_there(name):
+    for file in ("model.zip", "vecnormalize.pkl", "config.yaml", "evaluation.json", "README.md"):
+        assert (POLICIES / name / file).is_file(), file
 
 
-def test_shipped_policy_reproduces_its_evaluation_episodes():
-    policy = TrainedPolicy(POLICY / "model.zip")
-    published = json.loads((POLICY / "evaluation.json").read_text())
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_policy_reproduces_its_evaluation_episodes(name):
+    policy = TrainedPolicy(POLICIES / name / "model.zip")
+    assert policy.config["manoeuvre"] == name.upper()
+    published = json.loads((POLICIES / name / "evaluation.json").read_text())
     env = gym.make("Ollie-v0", **env_kwargs(policy.config, evaluation=True))
     for episode in published["episodes"][:3]:
         record = run_episode(env, policy, seed=episode["seed"])
