@@ -47,6 +47,10 @@ class Stage:
     penalty_scale: float = 1.0  # multiplies alpha
     skip_if_solved: bool = False  # skip when an unscheduled stage already solved it
     acceptable_tol: float = 1e-6  # IPOPT's acceptable (optimality) tolerance
+    #: abandon the stage once J_P exceeds this: it started from a complementary
+    #: point and diverged (SO's unscheduled stage reached J_P = 5 by iteration
+    #: 100 and wandered between 5e-4 and 180 for its remaining 1,400 iterations)
+    abort_jp: float = float("inf")
 
 
 DEFAULT_STAGES = (
@@ -56,7 +60,7 @@ DEFAULT_STAGES = (
     Stage(True, 300, 1e-6, friction_smoothing=0.01),
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
     Stage(True, 2000, 1e-8, acceptable_tol=1e-3),
-    Stage(False, 1500, 1e-8),
+    Stage(False, 1500, 1e-8, abort_jp=1.0),
     Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
 )
 #: From an earlier solution: straight to the unscheduled problem.
@@ -92,7 +96,9 @@ class SolveResult:
 
 
 class _Progress(ca.Callback):
-    """IPOPT iteration callback: prints iteration, objective, violation and J_P."""
+    """IPOPT iteration callback: prints iteration, objective, violation and J_P
+    every ``every`` iterations (with a printer), and stops IPOPT once J_P exceeds
+    ``abort_jp``."""
 
     def __init__(
         self,
@@ -103,14 +109,16 @@ class _Progress(ca.Callback):
         jp: ca.Function,
         lbg: np.ndarray,
         ubg: np.ndarray,
-        printer: Callable[[str], None],
+        printer: Callable[[str], None] | None,
         every: int,
+        abort_jp: float = float("inf"),
     ):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_ = nx, ng, np_
         self.jp, self.lbg, self.ubg = jp, lbg, ubg
-        self.printer, self.every = printer, every
+        self.printer, self.every, self.abort_jp = printer, every, abort_jp
         self.iteration = 0
+        self.aborted = False
         self.label = ""
         self.construct(name, {})
 
@@ -139,17 +147,25 @@ class _Progress(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        if self.iteration % self.every == 0:
+        report = self.printer is not None and self.iteration % self.every == 0
+        watch = np.isfinite(self.abort_jp)
+        stop = 0
+        if report or watch:
             d = dict(zip(ca.nlpsol_out(), arg))
-            g = np.asarray(d["g"]).ravel()
-            viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
             jp = float(self.jp(d["x"]))
-            self.printer(
-                f"  {self.label} iter {self.iteration:5d}  objective "
-                f"{float(d['f']):12.5e}  max violation {viol:9.2e}  J_P {jp:9.2e}"
-            )
+            if watch and jp > self.abort_jp:
+                self.aborted, stop = True, 1
+            if report or stop:
+                g = np.asarray(d["g"]).ravel()
+                viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
+                if self.printer is not None:
+                    self.printer(
+                        f"  {self.label} iter {self.iteration:5d}  objective "
+                        f"{float(d['f']):12.5e}  max violation {viol:9.2e}  J_P {jp:9.2e}"
+                        + ("  (diverged: stage abandoned)" if stop else "")
+                    )
         self.iteration += 1
-        return [0]
+        return [stop]
 
 
 def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
@@ -280,7 +296,8 @@ def solve(
             )
         )
         label = f"stage {i + 1} ({kind})"
-        if printer is not None:
+        callback = None
+        if printer is not None or np.isfinite(stage.abort_jp):
             callback = _Progress(
                 "progress",
                 x0.size,
@@ -291,6 +308,7 @@ def solve(
                 compiled.ubg,
                 printer,
                 progress_every,
+                stage.abort_jp,
             )
             callback.label = label
             opts["iteration_callback"] = callback
@@ -316,10 +334,13 @@ def solve(
             if key.startswith("t_wall_"):
                 timing[key] = timing.get(key, 0.0) + value
         jp = float(full.jp(x_new))
+        status = stats["return_status"]
+        if callback is not None and callback.aborted:
+            status = f"Diverged (J_P above {stage.abort_jp:g}; stage abandoned)"
         stage_log.append(
             {
                 "stage": label,
-                "status": stats["return_status"],
+                "status": status,
                 "iterations": stats["iter_count"],
                 "J_P": jp,
                 "wall_time": time.perf_counter() - t0,
@@ -327,7 +348,7 @@ def solve(
         )
         if printer:
             printer(
-                f"  {label}: {stats['return_status']} after {stats['iter_count']} "
+                f"  {label}: {status} after {stats['iter_count']} "
                 f"iterations ({time.perf_counter() - t0:.1f} s), J_P = {jp:.2e}"
             )
         solved_here = (
