@@ -16,11 +16,10 @@ from .control import TrackingGains, pd_effort
 from .ground import Ground
 from .metrics import peak_wheel_height
 from .model import JOINT_DOFS, NU, U_IS_FORCE, SkaterParams
-from .reference import ReferenceError, ReferenceMotion, shipped_reference_path
+from .reference import MANOEUVRES, ReferenceError, ReferenceMotion, shipped_reference_path
 from .sim import DECK_RADIUS, OllieSim, SimConfig
 from .success import ollie_outcome
 
-MANOEUVRES = ("SO", "RO", "OD", "OU")
 CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
 
 REWARD_TERMS = (

@@ -210,11 +210,15 @@ def validate(arrays: dict[str, np.ndarray], meta: dict[str, Any], source: str = 
         raise ReferenceError(f"{where}impact_nodes must lie in [0, N-2]")
 
 
+#: The manoeuvres of the toolkit, each with a shipped reference.
+MANOEUVRES: tuple[str, ...] = ("SO", "RO", "OD", "OU")
+
+
 def shipped_reference_path(manoeuvre: str) -> Path:
     """Path of a reference shipped with the package (SO, RO, OD or OU)."""
     name = manoeuvre.upper()
     path = Path(__file__).parent / "references" / f"{name.lower()}.npz"
-    if name not in ("SO", "RO", "OD", "OU"):
+    if name not in MANOEUVRES:
         raise ValueError(f"unknown manoeuvre {manoeuvre!r}; choose SO, RO, OD or OU")
     if not path.is_file():
         raise FileNotFoundError(

@@ -215,28 +215,14 @@ class OllieSim:
 
     def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Generalised coordinates ``q`` and rates ``dq`` (model order) of the current state."""
-        p, b = self.params, self.bodies
+        state = self.body_state()
+        pos, angle, vel, omega = state["pos"], state["angle"], state["vel"], state["omega"]
         q, dq = np.zeros(NQ), np.zeros(NQ)
-        board, pelvis, torso = b["board"], b["pelvis"], b["torso"]
-        q[0:3] = [*board.position, board.angle]
-        dq[0:3] = [*board.velocity, board.angular_velocity]
-        q[3:6] = [*pelvis.position, pelvis.angle]
-        dq[3:6] = [*pelvis.velocity, pelvis.angular_velocity]
-        q[6] = torso.angle - pelvis.angle
-        dq[6] = torso.angular_velocity - pelvis.angular_velocity
-        for (i_angle, i_ext), side, sign in (((7, 8), "back", -1), ((9, 10), "front", 1)):
-            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
-            q[i_angle] = upper.angle - pelvis.angle + np.pi / 2
-            dq[i_angle] = upper.angular_velocity - pelvis.angular_velocity
-            hip = pelvis.local_to_world((sign * p.pelvis_length / 2, 0))
-            axis = np.array([np.cos(upper.angle), np.sin(upper.angle)])
-            rel = np.array(lower.position) - np.array(hip)
-            q[i_ext] = float(rel @ axis) - p.lower_leg_length / 2
-            hip_vel = np.array(pelvis.velocity_at_world_point(hip))
-            dq[i_ext] = float(
-                (np.array(lower.velocity) - hip_vel) @ axis
-                + rel @ (upper.angular_velocity * np.array([-axis[1], axis[0]]))
-            )
+        for i, body in ((0, features.BOARD), (3, features.PELVIS)):
+            q[i : i + 3] = [*pos[body], angle[body]]
+            dq[i : i + 3] = [*vel[body], omega[body]]
+        joints = list(JOINT_DOFS)
+        q[joints], dq[joints] = features.joint_coordinates(self.params, pos, angle, vel, omega)
         return q, dq
 
     # ---------------------------------------------------------------- actuate

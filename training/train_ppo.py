@@ -18,6 +18,8 @@ from typing import Any
 
 import yaml
 
+from ollie_env.reference import MANOEUVRES
+
 from .artifacts import (
     CHECKPOINTS,
     COMMAND_FILE,
@@ -27,8 +29,6 @@ from .artifacts import (
     normaliser_path_for,
 )
 from .config import ConfigError, env_kwargs, load_config
-
-MANOEUVRES = ("SO", "RO", "OD", "OU")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

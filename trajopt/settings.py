@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from ollie_env.model import SkaterParams
+from ollie_env.reference import MANOEUVRES
 
-MANOEUVRES = ("SO", "RO", "OD", "OU")
 IMPACT_MAPS = ("consistent", "paper")
 
 
