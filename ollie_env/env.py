@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -61,10 +62,31 @@ LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stre
 FALL_PELVIS_DROP = 0.25  # m below the reference's lowest pelvis height
 FALL_TORSO_TILT = np.radians(60.0)  # rad from vertical
 FLIP_ANGLE = np.radians(90.0)  # rad of board pitch
-#: Physics for learning: half the check's substeps and solver iterations. On the
-#: shipped SO and RO references PD tracking with it stays within 0.5 cm board
-#: RMS of the check's settings (20 substeps, 60 iterations) at twice the speed.
-ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=30)
+
+
+@dataclass(slots=True)
+class _Reading:
+    """The simulator's state after a step, and what the task reads off it."""
+
+    rows: list[list[float]]  # per body [x, y, angle, vx, vy, omega], BODY_NAMES order
+    q: list[float]  # joint coordinates (JOINT_DOFS) [rad, m]
+    dq: list[float]  # their rates [rad/s, m/s]
+    gaps: list[float]  # back wheel, front wheel, tail, nose above the ground [m]
+    feet: list[tuple[float, float]]  # foot points in the deck frame [m]
+    contacts: tuple[bool, ...]  # CONTACT_NAMES order
+    features: list[float]  # tracking features (see OllieEnv._tracking_features)
+
+    def table(self) -> np.ndarray:
+        """The body rows as an array (B, 6)."""
+        return np.array(self.rows)
+
+
+#: Physics for learning: half the check's substeps and a third of its solver
+#: iterations. Zero-action PD tracking from the first node with it stays within
+#: 0.4 cm (SO), 1.0 cm (RO), 1.4 cm (OD) board RMS of the check's settings (20
+#: substeps, 60 iterations), as close as 30 iterations came. Fewer substeps cost
+#: the shipped policies' success (8 substeps: SO 87 %, RO 90 %; 10: 89 %, 100 %).
+ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=20)
 
 
 class OllieEnv(gym.Env):
@@ -172,7 +194,7 @@ class OllieEnv(gym.Env):
     - ``gains``: :class:`~ollie_env.control.TrackingGains` (or a dict of them) of
       the PD mode.
     - ``sim_config``: :class:`~ollie_env.sim.SimConfig` (physics substeps,
-      solver iterations); default 10 substeps per step and 30 iterations.
+      solver iterations); default 10 substeps per step and 20 iterations.
     - ``render_mode``: "rgb_array" (frames (H, W, 3) uint8, the reference as a
       faint ghost) or "human" (a matplotlib window).
 
@@ -218,7 +240,8 @@ class OllieEnv(gym.Env):
         self.render_mode = render_mode
         self.reward_weights = _merge("reward_weights", DEFAULT_REWARD_WEIGHTS, reward_weights)
         self.reward_scales = _merge("reward_scales", DEFAULT_REWARD_SCALES, reward_scales)
-        self._scale_vector = np.array([self.reward_scales[n] for n in REWARD_TERMS])
+        self._scales = [self.reward_scales[n] for n in REWARD_TERMS]
+        self._weights = [self.reward_weights[n] for n in REWARD_TERMS]
         base = SkaterParams.from_dict(self.reference.meta["params"]).to_dict()
         self.params = SkaterParams.from_dict({**base, **dict(params or {})})
         self.ground = Ground.from_settings(self.reference.meta.get("settings", {}))
@@ -253,9 +276,9 @@ class OllieEnv(gym.Env):
         self.ref_omega = ref["body_omega"][:, order]
         joints = list(JOINT_DOFS)
         self.ref_q, self.ref_dq, self.ref_u = ref["q"][:, joints], ref["dq"][:, joints], ref["u"]
+        self._feedforward = self.ref_u if self.feedforward else np.zeros_like(self.ref_u)
         self.ref_feet = ft.feet_deck(p, self.ref_pos, self.ref_angle)
-        self.ref_com = ft.rider_com(p, self.ref_pos)
-        self._com_weights = ft.rider_com_weights(p)
+        self._com_weights = ft.rider_com_weights(p).tolist()
         self.step_durations = np.diff(ref["t"])
         if np.any(self.step_durations <= 0):
             raise ReferenceError(f"{ref.source}: times must increase")
@@ -263,6 +286,16 @@ class OllieEnv(gym.Env):
         self.ref_touching = np.stack(
             [gap[:, ref.contact(name)] < CONTACT_TOL for name in CONTACT_NAMES], axis=1
         )
+        self._ref_touching = [tuple(map(bool, row)) for row in self.ref_touching]
+        # the reference's tracking features, computed as the simulator's are
+        self._ref_features = []
+        for k in range(ref.nodes):
+            rows = ft.state_rows(
+                self.ref_pos[k], self.ref_angle[k], self.ref_vel[k], self.ref_omega[k]
+            )
+            q, dq = ft.joint_coordinates_of_rows(p, rows)
+            _, feet = ft.contact_geometry_of_rows(p, self.ground, rows)
+            self._ref_features.append(self._tracking_features(rows, q, dq, feet))
         pelvis = self.ref_pos[:, ft.PELVIS]
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
         self.reference_peak = peak_wheel_height(ref)
@@ -277,7 +310,7 @@ class OllieEnv(gym.Env):
                 j = min(k + ahead, last)
                 row += [*self.ref_q[j], *self.ref_pos[j, ft.BOARD], self.ref_angle[j, ft.BOARD]]
             rows.append(row)
-        self._node_features = np.array(rows)
+        self._node_features = rows
 
     def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
         """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
@@ -299,10 +332,16 @@ class OllieEnv(gym.Env):
             node = int(self.np_random.integers(0, self.last_node))
         else:
             node = 0
-        # a fresh space each episode: pymunk's cached contacts would otherwise
-        # make an episode depend on the one before
-        self.sim = OllieSim(self.params, self.ground, self.sim_config)
-        self.sim.set_state_from_reference(self.reference, node)
+        # a fresh space each episode: pymunk's cached contacts and joint
+        # impulses would otherwise make an episode depend on the one before
+        if self.sim is None:
+            self.sim = OllieSim(self.params, self.ground, self.sim_config)
+        else:
+            self.sim.restart()
+        self.sim.set_body_state(
+            self.ref_pos[node], self.ref_angle[node], self.ref_vel[node], self.ref_omega[node]
+        )
+        self.sim.time = float(self.reference["t"][node])
         if self.init_noise > 0:
             # a horizontal push of the rider (every rider body alike, so the
             # joints stay consistent), which the feet must resist on the deck
@@ -314,7 +353,7 @@ class OllieEnv(gym.Env):
         self._off_board_steps = 0
         self._wheel_gaps = []
         self._state = self._read_state()
-        self._wheel_gaps.append(self._state["geometry"]["wheel_gap"])
+        self._wheel_gaps.append(self._state.gaps[:2])
         info = {"node": node, "phase": self._phase(), "contacts": self._contacts_dict()}
         return self._observation(), info
 
@@ -324,24 +363,25 @@ class OllieEnv(gym.Env):
         action = np.asarray(action, dtype=float)
         if action.shape != (NU,):
             raise ValueError(f"action must have shape ({NU},), got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        # a finite sum is the common case; huge finite entries may overflow it
+        if not math.isfinite(action.sum()) and not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
-        action = np.clip(action, -1.0, 1.0)
+        action = np.minimum(np.maximum(action, -1.0), 1.0)
         k = self.node
         effort = self._effort(action, k)
-        before = self._contacts()
+        before = self._state.contacts
         self.sim.step(effort, self.step_durations[k])
         self.node = k + 1
         self._state = state = self._read_state()
-        self._wheel_gaps.append(state["geometry"]["wheel_gap"])
+        self._wheel_gaps.append(state.gaps[:2])
         # NaN and infinity survive a sum: one check for every body quantity
-        finite = math.isfinite(sum(float(v.sum()) for v in state["body"].values()))
+        finite = math.isfinite(sum(state.features))
         terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
-        reward = sum(self.reward_weights[n] * terms[n] for n in REWARD_TERMS)
+        reward = sum(w * t for w, t in zip(self._weights, terms.values()))
         fall = self._termination_reason(state) if finite else "non-finite state"
         terminated = fall is not None and (self.early_termination or not finite)
         truncated = not terminated and self.node >= self.last_node
-        after = self._contacts()
+        after = state.contacts
         info: dict[str, Any] = {
             "node": self.node,
             "tracking_error": self._tracking_error(state) if finite else {},
@@ -376,9 +416,10 @@ class OllieEnv(gym.Env):
 
         if self._renderer is None:
             self._renderer = SceneRenderer(self.params, self.ground)
+        table = self._state.table()
         frame = self._renderer.draw(
-            self._state["body"]["pos"],
-            self._state["body"]["angle"],
+            table[:, 0:2],
+            table[:, 2],
             self.ref_pos[self.node],
             self.ref_angle[self.node],
             caption=f"{self.reference.manoeuvre}  node {self.node}/{self.last_node}",
@@ -397,131 +438,125 @@ class OllieEnv(gym.Env):
     def _effort(self, action: np.ndarray, k: int) -> np.ndarray:
         if self.action_mode == "effort":
             return self.effort_low + (action + 1.0) * 0.5 * (self.effort_high - self.effort_low)
-        q, dq = self._state["q"], self._state["dq"]
-        feedforward = self.ref_u[k] if self.feedforward else np.zeros(NU)
+        s = self._state  # its joint coordinates are lists: numpy takes them as they are
         target = self.ref_q[k] + action * self.pd_range
-        return pd_effort(feedforward, target, self.ref_dq[k], q, dq, self.kp, self.kd)
+        return pd_effort(self._feedforward[k], target, self.ref_dq[k], s.q, s.dq, self.kp, self.kd)
 
-    def _read_state(self) -> dict[str, Any]:
-        body = self.sim.body_state()
-        pos, angle = body["pos"], body["angle"]
-        q, dq = ft.joint_coordinates(self.params, pos, angle, body["vel"], body["omega"])
-        geometry = ft.contact_geometry(self.params, self.ground, pos, angle)
-        state = {"body": body, "q": q, "dq": dq, "geometry": geometry}
-        state["contacts"] = self._contacts_of(geometry)
-        return state
+    def _tracking_features(
+        self,
+        rows: list[list[float]],
+        q: list[float],
+        dq: list[float],
+        feet: list[tuple[float, float]],
+    ) -> list[float]:
+        """The 22 quantities the reward compares with the reference, one term's after another.
 
-    def _contacts(self) -> np.ndarray:
-        """Contact flags of the current state (``CONTACT_NAMES`` order)."""
-        return self._state["contacts"]
-
-    def _contacts_of(self, g: dict[str, Any]) -> np.ndarray:
-        feet_gap = g["feet_deck"][:, 1]
+        Joint coordinates (5) [rad, m], joint rates (5) [rad/s, m/s], the feet in
+        the deck frame (4) [m], board x, y and half-deck-length * angle (3) [m],
+        board vx, vy and half-deck-length * omega (3) [m/s], and the rider's
+        centre of mass (2) [m].
+        """
         half = self.params.deck_length / 2
-        on_deck = np.abs(g["feet_deck"][:, 0]) <= half
-        return np.array(
-            [
-                g["wheel_gap"][0] < CONTACT_TOL,
-                g["wheel_gap"][1] < CONTACT_TOL,
-                # a strike within the step counts, though the tail is up again
-                g["tail_gap"] < DECK_RADIUS + CONTACT_TOL or self.sim.deck_strikes["tail"],
-                feet_gap[0] < CONTACT_TOL and on_deck[0],
-                feet_gap[1] < CONTACT_TOL and on_deck[1],
-            ]
+        bx, by, th, vx, vy, w = rows[ft.BOARD]
+        com_x = sum(c * r[0] for c, r in zip(self._com_weights, rows))
+        com_y = sum(c * r[1] for c, r in zip(self._com_weights, rows))
+        (f0x, f0y), (f1x, f1y) = feet
+        return [*q, *dq, f0x, f0y, f1x, f1y, bx, by, half * th, vx, vy, half * w, com_x, com_y]
+
+    def _read_state(self) -> _Reading:
+        rows = self.sim.state_rows()
+        q, dq = ft.joint_coordinates_of_rows(self.params, rows)
+        gaps, feet = ft.contact_geometry_of_rows(self.params, self.ground, rows)
+        half = self.params.deck_length / 2
+        contacts = (
+            gaps[0] < CONTACT_TOL,
+            gaps[1] < CONTACT_TOL,
+            # a strike within the step counts, though the tail is up again
+            gaps[2] < DECK_RADIUS + CONTACT_TOL or self.sim.deck_strikes["tail"],
+            feet[0][1] < CONTACT_TOL and abs(feet[0][0]) <= half,
+            feet[1][1] < CONTACT_TOL and abs(feet[1][0]) <= half,
         )
+        features = self._tracking_features(rows, q, dq, feet)
+        return _Reading(rows, q, dq, gaps, feet, contacts, features)
 
     def _contacts_dict(self) -> dict[str, bool]:
-        return {name: bool(v) for name, v in zip(CONTACT_NAMES, self._contacts())}
+        return dict(zip(CONTACT_NAMES, self._state.contacts))
 
     def _phase(self) -> float:
         return self.node / self.last_node
 
-    def _reward_terms(self, state: dict[str, Any]) -> dict[str, float]:
-        k, body, half = self.node, state["body"], self.params.deck_length / 2
-        pos, angle, b = body["pos"], body["angle"], ft.BOARD
-        d_board = pos[b] - self.ref_pos[k, b]
-        d_vel = body["vel"][b] - self.ref_vel[k, b]
-        d_com = self._com_weights @ pos - self.ref_com[k]
-        d_feet = (state["geometry"]["feet_deck"] - self.ref_feet[k]).ravel()
-        d_q, d_dq = state["q"] - self.ref_q[k], state["dq"] - self.ref_dq[k]
-        errors = np.array(
-            [
-                d_q @ d_q,
-                d_dq @ d_dq,
-                d_feet @ d_feet,
-                d_board @ d_board + (half * (angle[b] - self.ref_angle[k, b])) ** 2,
-                d_vel @ d_vel + (half * (body["omega"][b] - self.ref_omega[k, b])) ** 2,
-                d_com @ d_com,
-                float(np.count_nonzero(state["contacts"] != self.ref_touching[k])),
-            ]
+    def _reward_terms(self, state: _Reading) -> dict[str, float]:
+        """Each term's kernel ``exp(-scale * squared error)`` against the reference node."""
+        k = self.node
+        sq = [(a - b) ** 2 for a, b in zip(state.features, self._ref_features[k])]
+        errors = (  # each term's squares summed, written out: this runs every step
+            sq[0] + sq[1] + sq[2] + sq[3] + sq[4],
+            sq[5] + sq[6] + sq[7] + sq[8] + sq[9],
+            sq[10] + sq[11] + sq[12] + sq[13],
+            sq[14] + sq[15] + sq[16],
+            sq[17] + sq[18] + sq[19],
+            sq[20] + sq[21],
+            float(sum(a != b for a, b in zip(state.contacts, self._ref_touching[k]))),
         )
-        values = np.exp(-self._scale_vector * errors).tolist()
-        return dict(zip(REWARD_TERMS, values))
+        exp = math.exp
+        return dict(zip(REWARD_TERMS, [exp(-s * e) for s, e in zip(self._scales, errors)]))
 
-    def _tracking_error(self, state: dict[str, Any]) -> dict[str, float]:
+    def _tracking_error(self, state: _Reading) -> dict[str, float]:
         """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference."""
-        k, b = self.node, ft.BOARD
-        return {
-            "board": float(np.linalg.norm(state["body"]["pos"][b] - self.ref_pos[k, b])),
-            "pose": float(np.sqrt(np.mean((state["q"] - self.ref_q[k]) ** 2))),
-        }
+        ref = self._ref_features[self.node]
+        board = math.hypot(state.features[14] - ref[14], state.features[15] - ref[15])
+        pose = sum((a - b) ** 2 for a, b in zip(state.q, ref[0:5])) / len(state.q)
+        return {"board": board, "pose": math.sqrt(pose)}
 
-    def _termination_reason(self, state: dict[str, Any]) -> str | None:
-        pos, angle = state["body"]["pos"], state["body"]["angle"]
-        pelvis = pos[ft.PELVIS]
-        if pelvis[1] - self.ground.level_at(pelvis[0]) < (
-            self.min_pelvis_height - FALL_PELVIS_DROP
-        ):
+    def _termination_reason(self, state: _Reading) -> str | None:
+        px, py = state.rows[ft.PELVIS][:2]
+        if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
             return "pelvis too low"
-        if abs(_wrap(angle[ft.TORSO] - np.pi / 2)) > FALL_TORSO_TILT:
+        if abs(_wrap(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
             return "torso tilted past limit"
-        if abs(_wrap(angle[ft.BOARD])) > FLIP_ANGLE:
+        if abs(_wrap(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
             return "board flipped"
-        off = bool(self._off_board(state["geometry"]["feet_deck"]))
+        half = self.params.deck_length / 2
+        off = all(normal > OFF_BOARD_GAP or abs(along) > half for along, normal in state.feet)
         self._off_board_steps = self._off_board_steps + 1 if off else 0
         if self._off_board_steps > self.max_off_board:
             return "lost the board"
         return None
 
     def _outcome(self, fell: bool):
-        g, angle = self._state["geometry"], self._state["body"]["angle"]
+        s = self._state
         return ollie_outcome(
             np.array(self._wheel_gaps),
-            g["feet_deck"][:, 1],
-            float(angle[ft.TORSO]),
+            np.array([normal for _, normal in s.feet]),
+            s.rows[ft.TORSO][2],
             self.reference_peak,
             fell=fell,
         )
 
     def _observation(self) -> np.ndarray:
         s = self._state
-        pos, angle, vel, omega = (s["body"][k] for k in ("pos", "angle", "vel", "omega"))
-        b, pv = ft.BOARD, ft.PELVIS
-        obs = np.empty(OBS_SIZE)
-        obs[0] = pos[b, 1] - self.ground.level_at(pos[b, 0])
-        obs[1] = angle[b]
-        obs[2:4] = vel[b]
-        obs[4] = omega[b]
-        obs[5:7] = pos[pv] - pos[b]
-        obs[7] = angle[pv]
-        obs[8:10] = vel[pv] - vel[b]
-        obs[10] = omega[pv]
-        obs[11:16] = s["q"]
-        obs[16:21] = s["dq"]
-        obs[21:25] = s["geometry"]["feet_deck"].ravel()
-        obs[25] = self.ground.edge_x - pos[b, 0] if self.ground.height > 0 else 5.0
-        obs[26] = self._step_rise
-        obs[27:32] = s["contacts"]
+        bx, by, tb, bvx, bvy, wb = s.rows[ft.BOARD]
+        px, py, tp, pvx, pvy, wp = s.rows[ft.PELVIS]
+        (f0x, f0y), (f1x, f1y) = s.feet
+        edge = self.ground.edge_x - bx if self.ground.height > 0 else 5.0
         # per node, precomputed: the phase and the reference ahead; the board's
         # own pose is subtracted from the reference's board pose
-        obs[32:] = self._node_features[self.node]
-        board_pose = (pos[b, 0], pos[b, 1], angle[b])
-        obs[39:42] -= board_pose
-        obs[47:50] -= board_pose
+        n = self._node_features[self.node]
+        obs = np.array(
+            [
+                by - self.ground.level_at(bx), tb, bvx, bvy, wb,
+                px - bx, py - by, tp, pvx - bvx, pvy - bvy, wp,
+                *s.q, *s.dq, f0x, f0y, f1x, f1y, edge, self._step_rise, *s.contacts,
+                *n[0:7], n[7] - bx, n[8] - by, n[9] - tb,
+                *n[10:15], n[15] - bx, n[16] - by, n[17] - tb,
+            ]
+        )  # fmt: skip
         if self.obs_noise > 0:
             obs += self.np_random.normal(0.0, self.obs_noise, OBS_SIZE) * self._noise_mask
+        # cast, then clip to the (float32) bounds: the same as clipping first
+        obs = obs.astype(np.float32)
         space = self.observation_space
-        return np.clip(obs, space.low, space.high).astype(np.float32)
+        return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 
     def _safe_observation(self) -> np.ndarray:
         return np.zeros(self.observation_space.shape, np.float32)
@@ -582,4 +617,5 @@ def _longest_run(mask: np.ndarray) -> int:
 
 
 def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+    """An angle [rad] in [-pi, pi)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi

@@ -52,48 +52,61 @@ def rider_com(params: SkaterParams, pos: np.ndarray) -> np.ndarray:
     return np.einsum("b,...bj->...j", rider_com_weights(params), pos)
 
 
+def state_rows(
+    pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
+) -> list[list[float]]:
+    """One body state as rows ``[x, y, angle, vx, vy, omega]`` per body (Python floats)."""
+    return np.column_stack([pos, angle, vel, omega]).tolist()
+
+
+def joint_coordinates_of_rows(
+    params: SkaterParams, rows: list[list[float]]
+) -> tuple[list[float], list[float]]:
+    """The five joint coordinates (``JOINT_DOFS``) and their rates from state rows.
+
+    ``rows`` as from :func:`state_rows`. Torso angle relative to the pelvis,
+    each hip angle (upper leg relative to the pelvis, plus pi/2) [rad] and
+    each leg extension [m], and their rates [rad/s, m/s]. Scalar arithmetic:
+    this runs every environment step.
+    """
+    px, py, th_p, pvx, pvy, w_p = rows[PELVIS]
+    half = params.pelvis_length / 2
+    torso = rows[TORSO]
+    q = [torso[2] - th_p]
+    dq = [torso[5] - w_p]
+    for upper, lower, sign in ((3, 4, -1.0), (5, 6, 1.0)):
+        _, _, th_u, _, _, w_u = rows[upper]
+        lx, ly, _, lvx, lvy, _ = rows[lower]
+        q.append(th_u - th_p + math.pi / 2)
+        dq.append(w_u - w_p)
+        ax, ay = sign * half * math.cos(th_p), sign * half * math.sin(th_p)
+        hip_vx, hip_vy = pvx - w_p * ay, pvy + w_p * ax
+        ux, uy = math.cos(th_u), math.sin(th_u)
+        rx, ry = lx - px - ax, ly - py - ay
+        q.append(rx * ux + ry * uy - params.lower_leg_length / 2)
+        dq.append((lvx - hip_vx) * ux + (lvy - hip_vy) * uy + w_u * (-rx * uy + ry * ux))
+    return q, dq
+
+
 def joint_coordinates(
     params: SkaterParams, pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The five joint coordinates (``JOINT_DOFS``) and their rates from one body state.
-
-    Torso angle relative to the pelvis, each hip angle (upper leg relative to
-    the pelvis, plus pi/2) [rad] and each leg extension [m], and their rates.
-    Scalar arithmetic: this runs every environment step.
-    """
-    pos, vel = pos.tolist(), vel.tolist()
-    angle, omega = angle.tolist(), omega.tolist()
-    th_p, w_p = angle[PELVIS], omega[PELVIS]
-    (px, py), (pvx, pvy) = pos[PELVIS], vel[PELVIS]
-    half = params.pelvis_length / 2
-    q = [angle[TORSO] - th_p]
-    dq = [omega[TORSO] - w_p]
-    for upper, lower, sign in ((3, 4, -1.0), (5, 6, 1.0)):
-        q.append(angle[upper] - th_p + math.pi / 2)
-        dq.append(omega[upper] - w_p)
-        ax, ay = sign * half * math.cos(th_p), sign * half * math.sin(th_p)
-        hip_vx, hip_vy = pvx - w_p * ay, pvy + w_p * ax
-        ux, uy = math.cos(angle[upper]), math.sin(angle[upper])
-        rx, ry = pos[lower][0] - px - ax, pos[lower][1] - py - ay
-        q.append(rx * ux + ry * uy - params.lower_leg_length / 2)
-        dq.append(
-            (vel[lower][0] - hip_vx) * ux
-            + (vel[lower][1] - hip_vy) * uy
-            + omega[upper] * (-rx * uy + ry * ux)
-        )
+    """:func:`joint_coordinates_of_rows` of one body state, as arrays (5,) and (5,)."""
+    q, dq = joint_coordinates_of_rows(params, state_rows(pos, angle, vel, omega))
     return np.array(q), np.array(dq)
 
 
-def contact_geometry(params: SkaterParams, ground, pos: np.ndarray, angle: np.ndarray) -> dict:
-    """Contact-point geometry of one body state (the model's contact points).
+def contact_geometry_of_rows(
+    params: SkaterParams, ground, rows: list[list[float]]
+) -> tuple[list[float], list[tuple[float, float]]]:
+    """Contact-point geometry from state rows (:func:`state_rows`), as Python floats.
 
-    ``wheel_gap`` (2,): each wheel's contact point above the ground beneath it
-    [m]; ``tail_gap``, ``nose_gap``: the deck ends' heights above the ground
-    [m]; ``feet_deck`` (2, 2): each foot point in the deck frame [m].
-    Scalar arithmetic: this runs every environment step.
+    Returns the heights above the ground beneath them [m] of the back and
+    front wheels' contact points, the tail and the nose (4,), and each foot
+    point in the deck frame [(along, normal), (along, normal)] [m].
     """
-    bx, by = pos[BOARD].tolist()
-    c, s = math.cos(angle[BOARD]), math.sin(angle[BOARD])
+    bx, by, th_b = rows[BOARD][:3]
+    c, s = math.cos(th_b), math.sin(th_b)
     half_wb, half_deck = params.wheelbase / 2, params.deck_length / 2
     gaps = []
     for lx, ly in (
@@ -107,10 +120,22 @@ def contact_geometry(params: SkaterParams, ground, pos: np.ndarray, angle: np.nd
     half_leg = params.lower_leg_length / 2
     feet = []
     for leg in LOWER_LEGS:
-        a = float(angle[leg])
-        fx = pos[leg, 0] + half_leg * math.cos(a) - bx
-        fy = pos[leg, 1] + half_leg * math.sin(a) - by
+        x, y, a = rows[leg][:3]
+        fx = x + half_leg * math.cos(a) - bx
+        fy = y + half_leg * math.sin(a) - by
         feet.append((c * fx + s * fy, -s * fx + c * fy))
+    return gaps, feet
+
+
+def contact_geometry(params: SkaterParams, ground, pos: np.ndarray, angle: np.ndarray) -> dict:
+    """Contact-point geometry of one body state (the model's contact points).
+
+    ``wheel_gap`` (2,): each wheel's contact point above the ground beneath it
+    [m]; ``tail_gap``, ``nose_gap``: the deck ends' heights above the ground
+    [m]; ``feet_deck`` (2, 2): each foot point in the deck frame [m].
+    """
+    rows = np.column_stack([pos, angle]).tolist()
+    gaps, feet = contact_geometry_of_rows(params, ground, rows)
     return {
         "wheel_gap": np.array(gaps[:2]),
         "tail_gap": gaps[2],

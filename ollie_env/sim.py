@@ -30,6 +30,17 @@ try:  # Chipmunk's C API: three times faster than pymunk's Python properties
     from pymunk._chipmunk import lib as _chipmunk
 except ImportError:  # pragma: no cover - a pymunk without the cffi module
     _chipmunk = None
+try:  # one C call for every body's state (pymunk >= 6.6)
+    import pymunk.batch as _batch
+
+    _BATCH_FIELDS = (
+        _batch.BodyFields.POSITION
+        | _batch.BodyFields.ANGLE
+        | _batch.BodyFields.VELOCITY
+        | _batch.BodyFields.ANGULAR_VELOCITY
+    )
+except (ImportError, AttributeError):  # pragma: no cover - an older pymunk
+    _batch = None
 
 from . import features
 from .ground import Ground
@@ -39,6 +50,9 @@ WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact 
 FOOT_RADIUS = 0.01  # m
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
 COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
+#: stiffness of the springs that carry the efforts [N m/rad, N/m]: so soft that
+#: over the joints' range the spring's own variation is below 1e-7 N (m)
+ACTUATOR_STIFFNESS = 1e-8
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 
@@ -68,28 +82,67 @@ class OllieSim:
         self.params = params or SkaterParams()
         self.ground = ground or Ground()
         self.config = config or SimConfig()
-        self.space = pymunk.Space()
-        self.space.gravity = (0.0, -self.params.gravity)
-        self.space.iterations = self.config.iterations
-        # pymunk tolerates this much overlap uncorrected; its default (0.1) is
-        # meant for pixels and would be 10 cm here
-        self.space.collision_slop = COLLISION_SLOP
-        self.time = 0.0
-        self.effort = np.zeros(5)
         #: use Chipmunk's C API for the per-substep work (bit-identical results)
         self.fast = _chipmunk is not None
+        self._lo, self._hi = (np.array(b, dtype=float) for b in self.params.effort_bounds())
         self._build_ground()
         self._build_bodies()
         self._build_joints()
+        self._batch = None
+        self.restart()
+        if self.fast and _batch is not None:
+            ids = _batch.Buffer()
+            _batch.get_space_bodies(self.space, _batch.BodyFields.BODY_ID, ids)
+            order = list(memoryview(ids.int_buf()).cast("P"))[: len(BODY_NAMES)]
+            if order == [self.bodies[n].id for n in BODY_NAMES]:  # the space's order is ours
+                self._batch = _batch.Buffer()
+
+    def restart(self) -> None:
+        """Start over in a new pymunk space, as if the simulator were new.
+
+        The bodies, shapes and joints move to a new space, at rest at the
+        origin, with no contacts cached and every joint's accumulated impulse
+        (Chipmunk's warm start) zeroed. The next run is bit-identical to one
+        on a newly built simulator, at a fifth of the cost of building one.
+        """
+        old = getattr(self, "space", None)
+        if old is not None:
+            old.remove(*self._shapes, *self._constraints, *self._bodies)
+        space = pymunk.Space()
+        space.gravity = (0.0, -self.params.gravity)
+        space.iterations = self.config.iterations
+        # pymunk tolerates this much overlap uncorrected; its default (0.1) is
+        # meant for pixels and would be 10 cm here
+        space.collision_slop = COLLISION_SLOP
+        space.add(*self._bodies, *self._constraints)
+        # one step without shapes and with no force allowed in the joints:
+        # Chipmunk clamps each joint's accumulated impulse to zero, and the
+        # bodies' bias velocities (contact corrections) are spent and zeroed
+        for joint in self._constraints:
+            joint.max_force = 0.0
+        space.step(1e-3)
+        for joint in self._constraints:
+            joint.max_force = math.inf
+        for body in self._bodies[1:]:  # the ground's static body never moves
+            body.position, body.angle = (0.0, 0.0), 0.0
+            body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
+        space.add(*self._shapes)
+        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
+        self.space = space
+        self.time = 0.0
+        self.effort = np.zeros(5)
+        self._apply_effort((0.0,) * 5)
         #: deck ends that struck the ground during the last step (sub-step impacts
         #: that are over by the step's end would otherwise go unseen)
         self.deck_strikes = {"tail": False, "nose": False}
-        self.space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
 
     # ------------------------------------------------------------------ build
     def _build_ground(self) -> None:
         before, after = self.ground.levels()
-        static = self.space.static_body
+        static = pymunk.Body(body_type=pymunk.Body.STATIC)
+        self._bodies: list[pymunk.Body] = [static]  # in the order they enter a space
+        self._shapes: list[pymunk.Shape] = []
+        self._constraints: list[pymunk.Constraint] = []
         e, far = self.ground.edge_x, 100.0
         segments = [((-far, before), (e, before)), ((e, after), (far, after))]
         if before != after:
@@ -99,7 +152,7 @@ class OllieSim:
             seg.elasticity, seg.friction = 1.0, 0.0
             seg.filter = pymunk.ShapeFilter(categories=_GROUND, mask=_BOARD)
             seg.collision_type = _GROUND_TYPE
-            self.space.add(seg)
+            self._shapes.append(seg)
 
     def _build_bodies(self) -> None:
         p = self.params
@@ -107,7 +160,7 @@ class OllieSim:
         for name, mass, inertia in zip(BODY_NAMES, p.body_masses(), p.body_inertias()):
             body = pymunk.Body(mass, inertia)
             self.bodies[name] = body
-            self.space.add(body)
+            self._bodies.append(body)
         board = self.bodies["board"]
         half = p.deck_length / 2
         deck = pymunk.Segment(board, (-half, 0.0), (half, 0.0), DECK_RADIUS)
@@ -123,7 +176,7 @@ class OllieSim:
             wheel.elasticity, wheel.friction = 0.0, 0.0
             wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
             self.wheels.append(wheel)
-        self.space.add(deck, *self.wheels)
+        self._shapes += [deck, *self.wheels]
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):
             # the circle stops DECK_RADIUS short of the foot point, so that the
@@ -137,7 +190,7 @@ class OllieSim:
             foot.elasticity, foot.friction = 0.0, p.foot_friction
             foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_BOARD)
             self.feet.append(foot)
-            self.space.add(foot)
+            self._shapes.append(foot)
 
     def _build_joints(self) -> None:
         p, b = self.params, self.bodies
@@ -161,13 +214,53 @@ class OllieSim:
             joints.append(pymunk.GearJoint(upper, lower, 0.0, 1.0))
         for joint in joints:
             joint.collide_bodies = False
-        self.space.add(*joints)
+        self._constraints += joints
+        self._build_actuators()
+
+    def _build_actuators(self) -> None:
+        """The five efforts as Chipmunk springs (``U_NAMES`` order).
+
+        Each effort acts through a spring of negligible stiffness whose rest
+        length (angle) is set so that its force (torque) equals the effort:
+        Chipmunk then applies it inside every physics step, with no Python
+        per substep. The torso and hip torques act between the pelvis and the
+        torso or upper leg; each leg force acts along the upper leg's axis,
+        between its hip point and the lower leg's centre (equal and opposite,
+        so on the upper link with the moment of that line of action).
+        """
+        p, b = self.params, self.bodies
+        k = ACTUATOR_STIFFNESS
+        hip = (-p.upper_leg_length / 2, 0.0)
+        self.actuators = (
+            pymunk.DampedRotarySpring(b["pelvis"], b["torso"], 0.0, k, 0.0),
+            pymunk.DampedRotarySpring(b["pelvis"], b["back_upper_leg"], 0.0, k, 0.0),
+            pymunk.DampedSpring(b["back_upper_leg"], b["back_lower_leg"], hip, (0, 0), 0.0, k, 0.0),
+            pymunk.DampedRotarySpring(b["pelvis"], b["front_upper_leg"], 0.0, k, 0.0),
+            pymunk.DampedSpring(
+                b["front_upper_leg"], b["front_lower_leg"], hip, (0, 0), 0.0, k, 0.0
+            ),
+        )
+        for spring in self.actuators:
+            spring.collide_bodies = False
+        self._constraints += self.actuators
+        self._actuator_handles = tuple(a._constraint for a in self.actuators)
 
     # ------------------------------------------------------------------ state
     def set_body_state(
         self, pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
     ) -> None:
         """Set every body's centre-of-mass state (``BODY_NAMES`` order, SI, world frame)."""
+        if self.fast:  # the same setters pymunk's properties call
+            c, space = _chipmunk, self.space._space
+            rows = np.column_stack([pos, angle, vel, omega]).tolist()
+            for name, (x, y, a, vx, vy, w) in zip(BODY_NAMES, rows):
+                h = self.bodies[name]._body
+                c.cpBodySetPosition(h, (x, y))
+                c.cpBodySetAngle(h, a)
+                c.cpBodySetVelocity(h, (vx, vy))
+                c.cpBodySetAngularVelocity(h, w)
+                c.cpSpaceReindexShapesForBody(space, h)
+            return
         for i, name in enumerate(BODY_NAMES):
             body = self.bodies[name]
             body.position = tuple(map(float, pos[i]))
@@ -187,9 +280,19 @@ class OllieSim:
         )
         self.time = float(ref["t"][node])
 
-    def body_state(self) -> dict[str, np.ndarray]:
-        """Every body's centre-of-mass state (``BODY_NAMES`` order, SI, world frame)."""
-        bodies = [self.bodies[n] for n in BODY_NAMES]
+    def state_rows(self) -> list[list[float]]:
+        """Every body's state as rows ``[x, y, angle, vx, vy, omega]`` of Python floats.
+
+        ``BODY_NAMES`` order, centres of mass, SI units, world frame.
+        """
+        n = len(BODY_NAMES)
+        if self.fast and self._batch is not None:
+            buffer = self._batch
+            buffer.clear()
+            _batch.get_space_bodies(self.space, _BATCH_FIELDS, buffer)
+            flat = memoryview(buffer.float_buf()).cast("d")[: 6 * n].tolist()
+            return [flat[i : i + 6] for i in range(0, 6 * n, 6)]
+        bodies = [self.bodies[name] for name in BODY_NAMES]
         if self.fast:
             c = _chipmunk
             rows = []
@@ -197,20 +300,23 @@ class OllieSim:
                 h = body._body
                 p, v = c.cpBodyGetPosition(h), c.cpBodyGetVelocity(h)
                 rows.append(
-                    (p.x, p.y, c.cpBodyGetAngle(h), v.x, v.y, c.cpBodyGetAngularVelocity(h))
+                    [p.x, p.y, c.cpBodyGetAngle(h), v.x, v.y, c.cpBodyGetAngularVelocity(h)]
                 )
-            table = np.array(rows)
-            return {
-                "pos": table[:, 0:2],
-                "angle": table[:, 2],
-                "vel": table[:, 3:5],
-                "omega": table[:, 5],
-            }
+            return rows
+        return [[*b.position, b.angle, *b.velocity, b.angular_velocity] for b in bodies]
+
+    def state_table(self) -> np.ndarray:
+        """:meth:`state_rows` as an array (B, 6)."""
+        return np.array(self.state_rows())
+
+    def body_state(self) -> dict[str, np.ndarray]:
+        """Every body's centre-of-mass state (``BODY_NAMES`` order, SI, world frame)."""
+        table = self.state_table()
         return {
-            "pos": np.array([tuple(b.position) for b in bodies]),
-            "angle": np.array([b.angle for b in bodies]),
-            "vel": np.array([tuple(b.velocity) for b in bodies]),
-            "omega": np.array([b.angular_velocity for b in bodies]),
+            "pos": table[:, 0:2],
+            "angle": table[:, 2],
+            "vel": table[:, 3:5],
+            "omega": table[:, 5],
         }
 
     def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
@@ -227,41 +333,41 @@ class OllieSim:
 
     # ---------------------------------------------------------------- actuate
     def _apply_effort(self, u: tuple[float, ...]) -> None:
-        """Set every body's force and torque for one physics step.
+        """Hold the efforts ``u`` (SI, ``U_NAMES`` order) until the next call.
 
-        pymunk zeroes forces after each step, so they are set, not added. A leg
-        force acts along the upper link's axis at the lower link's centre: on
-        the lower link as a pure force, on the upper link as the opposite
-        force at that point (a force and a moment about its centre).
+        Sets the actuator springs' rest angles and lengths (see
+        ``_build_actuators``): a rotary spring's torque on its second body is
+        ``k (a_1 - a_2 - rest)``, a spring's force on its second body, along
+        the line from the first anchor, ``k (rest - length)``; with ``k`` this
+        small the rest values alone set the effort.
         """
-        b = self.bodies
+        k = ACTUATOR_STIFFNESS
         tau_t, tau_b, f_b, tau_f, f_f = u
-        legs = (
-            (b["back_upper_leg"], b["back_lower_leg"], tau_b, f_b),
-            (b["front_upper_leg"], b["front_lower_leg"], tau_f, f_f),
-        )
         if self.fast:
-            c = _chipmunk
-            c.cpBodySetTorque(b["torso"]._body, tau_t)
-            c.cpBodySetTorque(b["pelvis"]._body, -tau_t - tau_b - tau_f)
-            for upper, lower, tau, force in legs:
-                angle = c.cpBodyGetAngle(upper._body)
-                fx, fy = force * math.cos(angle), force * math.sin(angle)
-                p, o = c.cpBodyGetPosition(lower._body), c.cpBodyGetPosition(upper._body)
-                c.cpBodySetForce(lower._body, (fx, fy))
-                c.cpBodySetForce(upper._body, (-fx, -fy))
-                c.cpBodySetTorque(upper._body, tau - ((p.x - o.x) * fy - (p.y - o.y) * fx))
+            c, (h_t, h_bh, h_bl, h_fh, h_fl) = _chipmunk, self._actuator_handles
+            c.cpDampedRotarySpringSetRestAngle(h_t, -tau_t / k)
+            c.cpDampedRotarySpringSetRestAngle(h_bh, -tau_b / k)
+            c.cpDampedSpringSetRestLength(h_bl, f_b / k)
+            c.cpDampedRotarySpringSetRestAngle(h_fh, -tau_f / k)
+            c.cpDampedSpringSetRestLength(h_fl, f_f / k)
             return
-        b["torso"].torque = tau_t
-        b["pelvis"].torque = -tau_t - tau_b - tau_f
-        for upper, lower, tau, force in legs:
-            angle = upper.angle
-            fx, fy = force * math.cos(angle), force * math.sin(angle)
-            px, py = lower.position
-            ux, uy = upper.position
-            lower.force = (fx, fy)
-            upper.force = (-fx, -fy)
-            upper.torque = tau - ((px - ux) * fy - (py - uy) * fx)
+        torso, back_hip, back_leg, front_hip, front_leg = self.actuators
+        torso.rest_angle = -tau_t / k
+        back_hip.rest_angle = -tau_b / k
+        back_leg.rest_length = f_b / k
+        front_hip.rest_angle = -tau_f / k
+        front_leg.rest_length = f_f / k
+
+    def _advance(self, dt: float, substeps: int) -> None:
+        """``substeps`` physics steps of ``dt`` [s] with the efforts held."""
+        self.space.step(dt)  # pymunk's own step first: its checks and bookkeeping
+        if self.fast:  # the rest straight through Chipmunk (no callbacks queued)
+            step, handle = _chipmunk.cpSpaceStep, self.space._space
+            for _ in range(substeps - 1):
+                step(handle, dt)
+        else:
+            for _ in range(substeps - 1):
+                self.space.step(dt)
 
     def step(self, u: np.ndarray, duration: float | None = None) -> None:
         """Advance one control step with constant efforts ``u`` (SI, ``U_NAMES`` order).
@@ -269,15 +375,12 @@ class OllieSim:
         ``duration`` overrides the control step [s] (a reference's nodes are not
         evenly spaced); the number of substeps stays ``config.substeps``.
         """
-        lo, hi = self.params.effort_bounds()
-        self.effort = np.clip(np.asarray(u, dtype=float), lo, hi)
+        self.effort = np.minimum(np.maximum(np.asarray(u, dtype=float), self._lo), self._hi)
         duration = self.config.control_dt if duration is None else float(duration)
         dt = duration / self.config.substeps
         self.deck_strikes = {"tail": False, "nose": False}
-        effort = tuple(self.effort.tolist())
-        for _ in range(self.config.substeps):
-            self._apply_effort(effort)
-            self.space.step(dt)
+        self._apply_effort(tuple(self.effort.tolist()))
+        self._advance(dt, self.config.substeps)
         self.time += duration
 
     def step_tracking(
@@ -297,7 +400,7 @@ class OllieSim:
         order) is clipped to the model's bounds. A PD loop at the physics rate
         takes gains that a loop at the control rate cannot (it would go unstable).
         """
-        lo, hi = (np.array(b) for b in self.params.effort_bounds())
+        lo, hi = self._lo, self._hi
         q0, q1, dq0, dq1 = (np.asarray(t, dtype=float) for t in targets)
         duration = self.config.control_dt if duration is None else float(duration)
         n = self.config.substeps

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ollie_env import kinematics as kin
-from ollie_env.model import SkaterParams
+from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
 from trajopt.dynamics import forward_dynamics
@@ -185,3 +185,36 @@ def test_c_api_fast_path_is_bit_identical_to_the_properties(so):
         states.append(sim.body_state())
     for key in states[0]:
         np.testing.assert_array_equal(states[0][key], states[1][key])
+
+
+def _perturbed_run(sim, ref, node, seed, steps=30):
+    """State rows after each of ``steps`` control steps of efforts near the reference's."""
+    sim.set_state_from_reference(ref, node)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k in range(node, node + steps):
+        sim.step(ref["u"][k] * (1 + 0.3 * rng.standard_normal(5)), ref["t"][k + 1] - ref["t"][k])
+        rows.append(sim.state_rows())
+    return np.array(rows)
+
+
+def test_a_restarted_simulator_is_bit_identical_to_a_new_one(so):
+    """Cached contacts, joint warm starts and bias velocities do not outlive restart()."""
+    config = SimConfig(substeps=10, iterations=20)
+    reused = OllieSim(config=config)
+    for seed, node in enumerate((0, 2, 8, 0, 20)):
+        _perturbed_run(reused, so, (node + 13) % 25, seed + 100)  # a different episode first
+        reused.restart()
+        expected = _perturbed_run(OllieSim(config=config), so, node, seed)
+        np.testing.assert_array_equal(_perturbed_run(reused, so, node, seed), expected)
+
+
+def test_state_rows_match_the_body_properties(so):
+    sim = OllieSim()
+    sim.set_state_from_reference(so, 30)
+    sim.step(so["u"][30])
+    rows = np.array(sim.state_rows())
+    for i, name in enumerate(BODY_NAMES):
+        body = sim.bodies[name]
+        expected = [*body.position, body.angle, *body.velocity, body.angular_velocity]
+        assert rows[i].tolist() == expected
