@@ -179,6 +179,7 @@ def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
         "ipopt.acceptable_compl_inf_tol": 1e-9,
         "ipopt.acceptable_constr_viol_tol": 1e-7,
         "ipopt.print_level": 0,
+        "ipopt.sb": "yes",  # no banner
         "ipopt.linear_solver": "mumps",
         "ipopt.mu_strategy": "adaptive" if stage.scheduled else "monotone",
         "ipopt.bound_relax_factor": 0.0,
@@ -198,9 +199,14 @@ def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
     return opts
 
 
+#: IPOPT's derivative functions, which CasADi would otherwise rebuild for
+#: every solver it creates (about 3 s each for SO; a solve creates up to eight)
+_DERIVATIVES = ("grad_f", "jac_g", "hess_lag")
+
+
 @dataclass
 class _Compiled:
-    """An NLP ready for IPOPT: symbolic parts and bounds."""
+    """An NLP ready for IPOPT: symbolic parts (expanded to SX once) and bounds."""
 
     prob: OllieProblem
     nlp: dict
@@ -209,6 +215,18 @@ class _Compiled:
     lbg: np.ndarray
     ubg: np.ndarray
     jp: ca.Function
+    derivatives: dict[str, ca.Function] = field(default_factory=dict)
+
+    def solver(self, opts: dict) -> ca.Function:
+        """An IPOPT solver with ``opts``; the first one's derivatives serve the rest."""
+        solver = ca.nlpsol("ollie", "ipopt", self.nlp, {**opts, **self.derivatives})
+        if not self.derivatives:
+            self.derivatives = {
+                "grad_f": solver.get_function("nlp_grad_f"),
+                "jac_g": solver.get_function("nlp_jac_g"),
+                "hess_lag": solver.get_function("nlp_hess_l"),
+            }
+        return solver
 
 
 def _compile(prob: OllieProblem) -> _Compiled:
@@ -216,7 +234,12 @@ def _compile(prob: OllieProblem) -> _Compiled:
     x = V.vector()
     parts = prob.objective_parts
     f = parts["J_F"] + parts["J_tau"] + parts["penalty"]
-    nlp = {"x": x, "f": f, "g": C.vector(), "p": ca.vertcat(*prob.parameters.values())}
+    p = ca.vertcat(*prob.parameters.values())
+    # expand the MX graph to SX once, instead of once per solver
+    expanded = ca.Function("nlp", [x, p], [f, C.vector()]).expand()
+    xs, ps = ca.SX.sym("x", x.shape[0]), ca.SX.sym("p", p.shape[0])
+    fs, gs = expanded(xs, ps)
+    nlp = {"x": xs, "f": fs, "g": gs, "p": ps}
     jp = ca.Function("J_P", [x], [parts["J_P"]])
     return _Compiled(prob, nlp, V.lower(), V.upper(), C.lower(), C.upper(), jp)
 
@@ -245,8 +268,14 @@ def solve(
     stages: tuple[Stage, ...] = DEFAULT_STAGES,
     printer: Callable[[str], None] | None = print,
     progress_every: int = 50,
+    schedule_guess: dict[str, np.ndarray] | None = None,
 ) -> SolveResult:
     """Transcribe and solve. ``guess`` defaults to the deterministic sketch.
+
+    The scheduled stages read their contact schedule off ``schedule_guess``
+    (default: ``guess``). A perturbed guess should pass the unperturbed
+    sketch here: noise of a few centimetres would otherwise open and close
+    the wheels' contacts at random nodes of the schedule.
 
     With the default stages, a cold start first solves the mode-scheduled
     relaxation (contacts read off the guess), then the unscheduled problem
@@ -255,6 +284,7 @@ def solve(
     """
     start = time.perf_counter()
     guess = guess if guess is not None else initial_guess(params, settings)
+    schedule_guess = schedule_guess if schedule_guess is not None else guess
     full = _compile(transcribe(params, settings))
     x0 = full.prob.variables.pack(guess)
     timing: dict[str, float] = {"build": time.perf_counter() - start}
@@ -269,23 +299,19 @@ def solve(
     scheduled: dict[bool, _Compiled] = {}
     previous = None
     best: tuple[np.ndarray, dict, bool] | None = None  # (x, stats, unscheduled)
-    x_guess = x0
     for i, stage in enumerate(stages):
         if stage.skip_if_solved and best is not None and best[2]:
             continue
         coulomb = stage.friction_smoothing == 0
         if stage.scheduled:
             if coulomb not in scheduled:
-                schedule = schedule_from_guess(
-                    params, settings, full.prob.variables.unpack(x_guess)
-                )
+                schedule = schedule_from_guess(params, settings, schedule_guess)
                 schedule = dataclasses.replace(schedule, coulomb=coulomb)
                 scheduled[coulomb] = _compile(transcribe(params, settings, schedule))
             compiled = scheduled[coulomb]
         else:
             compiled = full
-        opts = {"expand": True}
-        opts.update(_ipopt_options(stage, warm=i > 0, same=compiled is previous))
+        opts = _ipopt_options(stage, warm=i > 0, same=compiled is previous)
         kind = (
             "unscheduled"
             if not stage.scheduled
@@ -312,7 +338,7 @@ def solve(
             )
             callback.label = label
             opts["iteration_callback"] = callback
-        solver = ca.nlpsol("ollie", "ipopt", compiled.nlp, opts)
+        solver = compiled.solver(opts)
         kwargs = {
             "x0": np.clip(x0, compiled.lbx, compiled.ubx),
             "lbx": compiled.lbx,
@@ -368,12 +394,12 @@ def solve(
         free_contacts = True
     prob = full.prob
     V, C = prob.variables, prob.constraints
-    x = full.nlp["x"]
+    x = V.vector()  # the symbolic (MX) variables the problem's expressions use
     values = V.unpack(x0)
     parts = prob.objective_parts
     parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
     jf, jt, jp = (float(v) for v in parts_fun(x0))
-    gval = np.asarray(ca.Function("g", [x], [full.nlp["g"]])(x0)).ravel()
+    gval = np.asarray(ca.Function("g", [full.nlp["x"]], [full.nlp["g"]])(x0)).ravel()
     viol = np.maximum(full.lbg - gval, 0) + np.maximum(gval - full.ubg, 0)
     products = ca.Function(
         "products", [x], [ca.vertcat(*[ca.vec(e) for e in prob.products.values()])]
@@ -433,7 +459,10 @@ def solve_cold(
         if printer and attempt:
             printer(f"attempt {attempt + 1}: sketch peak shifted by {shift:+d} nodes")
         guess = initial_guess(params, settings, seed=seed, shift=shift)
-        result = solve(params, settings, guess=guess, printer=printer)
+        # the schedule comes from the unperturbed sketch (the plan of the
+        # manoeuvre); a seed perturbs only the starting point
+        nominal = guess if seed is None else initial_guess(params, settings, shift=shift)
+        result = solve(params, settings, guess=guess, printer=printer, schedule_guess=nominal)
         for entry in result.stage_log:
             log.append({"attempt": attempt + 1, "sketch_shift": shift, **entry})
         if best is None or result.solved or result.objective["J_P"] < best.objective["J_P"]:
