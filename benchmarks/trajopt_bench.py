@@ -22,6 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from ollie_env.atomic import write_text_atomic  # noqa: E402
 from trajopt.export import solution_reference  # noqa: E402
 from trajopt.settings import MANOEUVRES, build_settings  # noqa: E402
 from trajopt.solve import solve_cold  # noqa: E402
@@ -46,6 +47,10 @@ def run_one(job: tuple[str, int | None, int]) -> dict:
         "function_eval_time": evals,
         "attempts": max(entry["attempt"] for entry in result.stage_log),
         "contact_sequence": result.contact_sequence,
+        "stages": [
+            {k: entry[k] for k in ("attempt", "stage", "status", "iterations", "J_P", "wall_time")}
+            for entry in result.stage_log
+        ],
     }
 
 
@@ -82,9 +87,12 @@ def main(argv: list[str] | None = None) -> int:
         for seed in [None, *range(1, args.seeds + 1)]
     ]
     rows = []
+    args.out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(run_one, jobs):
             rows.append(row)
+            # rows so far, so that a run stopped early keeps what it measured
+            write_text_atomic(args.out / "trajopt_bench.json", json.dumps(rows, indent=1))
             print(
                 f"{row['manoeuvre']} seed={row['seed']}: "
                 f"{'solved' if row['solved'] else 'FAILED'} in {row['wall_time']:.1f} s, "
@@ -93,9 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     text = table(rows, args.nodes)
     print(text)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "trajopt_bench.md").write_text(text + "\n")
-    (args.out / "trajopt_bench.json").write_text(json.dumps(rows, indent=1))
+    write_text_atomic(args.out / "trajopt_bench.md", text + "\n")
     return 0
 
 

@@ -168,7 +168,7 @@ class _Progress(ca.Callback):
         return [stop]
 
 
-def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
+def _ipopt_options(stage: Stage, warm: bool) -> dict:
     opts = {
         "ipopt.max_iter": stage.max_iter,
         "ipopt.tol": stage.tol,
@@ -185,7 +185,11 @@ def _ipopt_options(stage: Stage, warm: bool, same: bool = False) -> dict:
         "ipopt.bound_relax_factor": 0.0,
         "print_time": False,
     }
-    if warm and (same or not stage.scheduled):
+    # a stage that follows another starts from its point: IPOPT's warm start
+    # keeps it (the default start pushes every variable 1 % into its bounds
+    # and restarts the barrier at mu = 0.1; SO's scheduled-Coulomb stage then
+    # took 952 iterations instead of 153, to the same objective)
+    if warm:
         opts.update(
             {
                 "ipopt.warm_start_init_point": WARM_INIT,
@@ -311,7 +315,7 @@ def solve(
             compiled = scheduled[coulomb]
         else:
             compiled = full
-        opts = _ipopt_options(stage, warm=i > 0, same=compiled is previous)
+        opts = _ipopt_options(stage, warm=i > 0)
         kind = (
             "unscheduled"
             if not stage.scheduled

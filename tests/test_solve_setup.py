@@ -1,0 +1,58 @@
+"""How a solve is set up: shared derivative functions, and the schedule of a seeded cold start."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from trajopt import solve as solve_module
+from trajopt.guess import initial_guess
+from trajopt.settings import build_settings
+
+
+def _toy() -> solve_module._Compiled:
+    """Rosenbrock's function under a disc constraint, as a compiled problem."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+    nlp = {"x": x, "p": p, "f": p * (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2,
+           "g": x[0] ** 2 + x[1] ** 2}  # fmt: skip
+    jp = ca.Function("J_P", [x], [x[0] * 0])
+    inf = np.full(2, np.inf)
+    return solve_module._Compiled(None, nlp, -inf, inf, np.zeros(1), np.full(1, 1.5), jp)
+
+
+def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
+    compiled = _toy()
+    opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+    first = compiled.solver(opts)
+    assert set(compiled.derivatives) == {"grad_f", "jac_g", "hess_lag"}
+    cached = compiled.derivatives["hess_lag"]
+    second = compiled.solver({**opts, "ipopt.tol": 1e-10})
+    assert compiled.derivatives["hess_lag"] is cached
+    kwargs = {"x0": [-1.2, 1.0], "lbg": 0.0, "ubg": 1.5, "p": 1.0}
+    a, b = first(**kwargs), second(**kwargs)
+    assert first.stats()["success"] and second.stats()["success"]
+    np.testing.assert_allclose(np.asarray(a["x"]), np.asarray(b["x"]), atol=1e-7)
+    # the disc binds: the optimum is not Rosenbrock's (1, 1)
+    assert abs(float(ca.sumsqr(b["x"])) - 1.5) < 1e-7
+
+
+def test_a_seeded_cold_start_takes_its_schedule_from_the_unperturbed_sketch(monkeypatch):
+    params, settings = build_settings("SO")
+    calls = []
+
+    class _Failed:
+        solved = False
+        objective = {"J_P": 1.0}
+        stage_log: list = []
+
+    def fake_solve(params, settings, guess, printer, schedule_guess):
+        calls.append((guess, schedule_guess))
+        return _Failed()
+
+    monkeypatch.setattr(solve_module, "solve", fake_solve)
+    solve_module.solve_cold(params, settings, seed=3, shifts=(0, -3), printer=None)
+    assert len(calls) == 2
+    for (guess, schedule), shift in zip(calls, (0, -3)):
+        nominal = initial_guess(params, settings, shift=shift)
+        np.testing.assert_array_equal(schedule["q"], nominal["q"])
+        assert np.abs(guess["q"] - nominal["q"]).max() > 0.01  # the start is perturbed
