@@ -56,3 +56,23 @@ def test_a_seeded_cold_start_takes_its_schedule_from_the_unperturbed_sketch(monk
         nominal = initial_guess(params, settings, shift=shift)
         np.testing.assert_array_equal(schedule["q"], nominal["q"])
         assert np.abs(guess["q"] - nominal["q"]).max() > 0.01  # the start is perturbed
+
+
+def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(monkeypatch):
+    """OD rolls off the step without a pop: a shifted peak gives the same sketch."""
+    calls = []
+
+    class _Failed:
+        solved = False
+        objective = {"J_P": 1.0}
+        stage_log: list = []
+
+    def fake_solve(params, settings, guess, printer, schedule_guess):
+        calls.append(settings.manoeuvre)
+        return _Failed()
+
+    monkeypatch.setattr(solve_module, "solve", fake_solve)
+    for manoeuvre, attempts in (("OD", 1), ("SO", 3)):
+        params, settings = build_settings(manoeuvre)
+        solve_module.solve_cold(params, settings, seed=8, shifts=(0, -3, 3), printer=None)
+        assert calls.count(manoeuvre) == attempts

@@ -459,10 +459,15 @@ def solve_cold(
     best: SolveResult | None = None
     log: list[dict] = []
     start = time.perf_counter()
+    tried: list[np.ndarray] = []
     for attempt, shift in enumerate(shifts):
+        guess = initial_guess(params, settings, seed=seed, shift=shift)
+        if any(np.array_equal(guess["q"], q) for q in tried):
+            # e.g. OD rolls off the step without a pop: its sketch has no peak to shift
+            continue
+        tried.append(guess["q"])
         if printer and attempt:
             printer(f"attempt {attempt + 1}: sketch peak shifted by {shift:+d} nodes")
-        guess = initial_guess(params, settings, seed=seed, shift=shift)
         # the schedule comes from the unperturbed sketch (the plan of the
         # manoeuvre); a seed perturbs only the starting point
         nominal = guess if seed is None else initial_guess(params, settings, shift=shift)
