@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from trajopt import solve as solve_module
 from trajopt.guess import initial_guess
@@ -36,43 +37,40 @@ def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
     assert abs(float(ca.sumsqr(b["x"])) - 1.5) < 1e-7
 
 
-def test_a_seeded_cold_start_takes_its_schedule_from_the_unperturbed_sketch(monkeypatch):
-    params, settings = build_settings("SO")
+class _Failed:
+    """What the fake solve returns: an attempt that did not solve."""
+
+    solved = False
+    objective = {"J_P": 1.0}
+    stage_log: list = []
+
+
+@pytest.fixture
+def solve_calls(monkeypatch):
+    """Replace ``solve`` with a failing fake; the list collects each call's arguments."""
     calls = []
 
-    class _Failed:
-        solved = False
-        objective = {"J_P": 1.0}
-        stage_log: list = []
-
     def fake_solve(params, settings, guess, printer, schedule_guess):
-        calls.append((guess, schedule_guess))
+        calls.append((settings.manoeuvre, guess, schedule_guess))
         return _Failed()
 
     monkeypatch.setattr(solve_module, "solve", fake_solve)
+    return calls
+
+
+def test_a_seeded_cold_start_takes_its_schedule_from_the_unperturbed_sketch(solve_calls):
+    params, settings = build_settings("SO")
     solve_module.solve_cold(params, settings, seed=3, shifts=(0, -3), printer=None)
-    assert len(calls) == 2
-    for (guess, schedule), shift in zip(calls, (0, -3)):
+    assert len(solve_calls) == 2
+    for (_, guess, schedule), shift in zip(solve_calls, (0, -3)):
         nominal = initial_guess(params, settings, shift=shift)
         np.testing.assert_array_equal(schedule["q"], nominal["q"])
         assert np.abs(guess["q"] - nominal["q"]).max() > 0.01  # the start is perturbed
 
 
-def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(monkeypatch):
+def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(solve_calls):
     """OD rolls off the step without a pop: a shifted peak gives the same sketch."""
-    calls = []
-
-    class _Failed:
-        solved = False
-        objective = {"J_P": 1.0}
-        stage_log: list = []
-
-    def fake_solve(params, settings, guess, printer, schedule_guess):
-        calls.append(settings.manoeuvre)
-        return _Failed()
-
-    monkeypatch.setattr(solve_module, "solve", fake_solve)
     for manoeuvre, attempts in (("OD", 1), ("SO", 3)):
         params, settings = build_settings(manoeuvre)
         solve_module.solve_cold(params, settings, seed=8, shifts=(0, -3, 3), printer=None)
-        assert calls.count(manoeuvre) == attempts
+        assert [call[0] for call in solve_calls].count(manoeuvre) == attempts
