@@ -42,9 +42,35 @@ try:  # one C call for every body's state (pymunk >= 6.6)
 except (ImportError, AttributeError):  # pragma: no cover - an older pymunk
     _batch = None
 
+
 from . import features
 from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
+
+
+def _batch_layout() -> tuple[int, ...] | None:
+    """Where ``pymunk.batch`` puts x, y, angle, vx, vy and omega of a body.
+
+    Its packing order is not fixed across pymunk versions (7.3 packs the
+    position first, 7.4 the angle), so it is read off a probe body whose six
+    values are all different; None where the batch module is missing or
+    packs something else.
+    """
+    if _batch is None:
+        return None
+    space, body = pymunk.Space(), pymunk.Body(1.0, 1.0)
+    body.position, body.angle = (1.0, 2.0), 3.0
+    body.velocity, body.angular_velocity = (4.0, 5.0), 6.0
+    space.add(body)
+    buffer = _batch.Buffer()
+    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
+    packed = memoryview(buffer.float_buf()).cast("d").tolist()[:6]
+    if sorted(packed) != [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]:
+        return None
+    return tuple(packed.index(v) for v in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+
+
+_BATCH_LAYOUT = _batch_layout()
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
@@ -90,7 +116,7 @@ class OllieSim:
         self._build_joints()
         self._batch = None
         self.restart()
-        if self.fast and _batch is not None:
+        if self.fast and _BATCH_LAYOUT is not None:
             ids = _batch.Buffer()
             _batch.get_space_bodies(self.space, _batch.BodyFields.BODY_ID, ids)
             order = list(memoryview(ids.int_buf()).cast("P"))[: len(BODY_NAMES)]
@@ -291,7 +317,9 @@ class OllieSim:
             buffer.clear()
             _batch.get_space_bodies(self.space, _BATCH_FIELDS, buffer)
             flat = memoryview(buffer.float_buf()).cast("d")[: 6 * n].tolist()
-            return [flat[i : i + 6] for i in range(0, 6 * n, 6)]
+            if _BATCH_LAYOUT == (0, 1, 2, 3, 4, 5):
+                return [flat[i : i + 6] for i in range(0, 6 * n, 6)]
+            return [[flat[i + j] for j in _BATCH_LAYOUT] for i in range(0, 6 * n, 6)]
         bodies = [self.bodies[name] for name in BODY_NAMES]
         if self.fast:
             c = _chipmunk
