@@ -13,9 +13,11 @@ keeping the two links parallel. Contacts carry the optimiser's meaning:
 - the step of OD/OU: real geometry (two levels and a vertical face).
 
 The world frame is the model's: x forward, y up. Efforts are in SI units and
-in ``U_NAMES`` order. A fixed physics step with a fixed number of substeps per
-control step keeps runs deterministic: the same inputs give bit-identical
-results.
+in ``U_NAMES`` order; Chipmunk applies them itself, through springs of
+negligible stiffness (see ``OllieSim._build_actuators``). A fixed physics step
+with a fixed number of substeps per control step keeps runs deterministic:
+the same inputs give bit-identical results, on a new simulator or on one
+``restart()``-ed after other runs.
 """
 
 from __future__ import annotations
