@@ -131,7 +131,8 @@ class OllieSim:
         The bodies, shapes and joints move to a new space, at rest at the
         origin, with no contacts cached and every joint's accumulated impulse
         (Chipmunk's warm start) zeroed. The next run is bit-identical to one
-        on a newly built simulator, at a fifth of the cost of building one.
+        on a newly built simulator, at 40 % of the cost of building one (0.12
+        against 0.30 ms) and without the garbage a discarded simulator leaves.
         """
         old = getattr(self, "space", None)
         if old is not None:
