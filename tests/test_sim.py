@@ -109,7 +109,8 @@ def test_tail_strike_bounces_with_the_restitution():
 
 def test_contact_materials_carry_the_model_numbers():
     sim = OllieSim()
-    ground = [s for s in sim.space.shapes if s.body is sim.space.static_body]
+    ground = [s for s in sim.space.shapes if s.body.body_type == s.body.STATIC]
+    assert len(ground) == 2  # flat ground: two collinear segments meeting at the edge
     for foot in sim.feet:
         assert foot.friction * sim.deck.friction == pytest.approx(P.foot_friction)
         assert foot.elasticity * sim.deck.elasticity == 0.0  # feet land inelastically
