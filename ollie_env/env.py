@@ -283,18 +283,17 @@ class OllieEnv(gym.Env):
         if np.any(self.step_durations <= 0):
             raise ReferenceError(f"{ref.source}: times must increase")
         gap = ref["contact_gap"]
-        self.ref_touching = np.stack(
+        touching = np.stack(
             [gap[:, ref.contact(name)] < CONTACT_TOL for name in CONTACT_NAMES], axis=1
         )
-        self._ref_touching = [tuple(map(bool, row)) for row in self.ref_touching]
+        self._ref_touching = [tuple(map(bool, row)) for row in touching]
         # the reference's tracking features, computed as the simulator's are
         self._ref_features = []
         for k in range(ref.nodes):
             rows = ft.state_rows(
                 self.ref_pos[k], self.ref_angle[k], self.ref_vel[k], self.ref_omega[k]
             )
-            q, dq = ft.joint_coordinates_of_rows(p, rows)
-            _, feet = ft.contact_geometry_of_rows(p, self.ground, rows)
+            q, dq, _, feet = self._read_rows(rows)
             self._ref_features.append(self._tracking_features(rows, q, dq, feet))
         pelvis = self.ref_pos[:, ft.PELVIS]
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
@@ -314,9 +313,12 @@ class OllieEnv(gym.Env):
 
     def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
         """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
-        half = self.params.deck_length / 2
-        off = (feet_deck[..., 1] > OFF_BOARD_GAP) | (np.abs(feet_deck[..., 0]) > half)
-        return np.all(off, axis=-1)
+        return np.all(self._off_deck(feet_deck[..., 0], feet_deck[..., 1]), axis=-1)
+
+    def _off_deck(self, along, normal):
+        """A foot (or an array of them) off the deck: over OFF_BOARD_GAP above it or past
+        its ends; ``along``/``normal`` are the foot point in the deck frame [m]."""
+        return (normal > OFF_BOARD_GAP) | (abs(along) > self.params.deck_length / 2)
 
     # ------------------------------------------------------------- gym API
     def reset(
@@ -463,10 +465,16 @@ class OllieEnv(gym.Env):
         (f0x, f0y), (f1x, f1y) = feet
         return [*q, *dq, f0x, f0y, f1x, f1y, bx, by, half * th, vx, vy, half * w, com_x, com_y]
 
-    def _read_state(self) -> _Reading:
-        rows = self.sim.state_rows()
+    def _read_rows(self, rows: list[list[float]]) -> tuple:
+        """Joint coordinates and rates, contact-point heights and the feet in the deck
+        frame of one body state (:mod:`ollie_env.features`): (q, dq, gaps, feet)."""
         q, dq = ft.joint_coordinates_of_rows(self.params, rows)
         gaps, feet = ft.contact_geometry_of_rows(self.params, self.ground, rows)
+        return q, dq, gaps, feet
+
+    def _read_state(self) -> _Reading:
+        rows = self.sim.state_rows()
+        q, dq, gaps, feet = self._read_rows(rows)
         half = self.params.deck_length / 2
         contacts = (
             gaps[0] < CONTACT_TOL,
@@ -516,8 +524,7 @@ class OllieEnv(gym.Env):
             return "torso tilted past limit"
         if abs(_wrap(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
             return "board flipped"
-        half = self.params.deck_length / 2
-        off = all(normal > OFF_BOARD_GAP or abs(along) > half for along, normal in state.feet)
+        off = all(self._off_deck(along, normal) for along, normal in state.feet)
         self._off_board_steps = self._off_board_steps + 1 if off else 0
         if self._off_board_steps > self.max_off_board:
             return "lost the board"

@@ -352,14 +352,13 @@ class OllieSim:
 
     def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Generalised coordinates ``q`` and rates ``dq`` (model order) of the current state."""
-        state = self.body_state()
-        pos, angle, vel, omega = state["pos"], state["angle"], state["vel"], state["omega"]
+        rows = self.state_rows()
         q, dq = np.zeros(NQ), np.zeros(NQ)
         for i, body in ((0, features.BOARD), (3, features.PELVIS)):
-            q[i : i + 3] = [*pos[body], angle[body]]
-            dq[i : i + 3] = [*vel[body], omega[body]]
+            q[i : i + 3] = rows[body][0:3]
+            dq[i : i + 3] = rows[body][3:6]
         joints = list(JOINT_DOFS)
-        q[joints], dq[joints] = features.joint_coordinates(self.params, pos, angle, vel, omega)
+        q[joints], dq[joints] = features.joint_coordinates_of_rows(self.params, rows)
         return q, dq
 
     # ---------------------------------------------------------------- actuate

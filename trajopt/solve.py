@@ -301,6 +301,7 @@ def solve(
     stage_log = []
     iterations = 0
     scheduled: dict[bool, _Compiled] = {}
+    schedule = None  # read off schedule_guess once, for the first scheduled stage
     previous = None
     best: tuple[np.ndarray, dict, bool] | None = None  # (x, stats, unscheduled)
     for i, stage in enumerate(stages):
@@ -309,9 +310,10 @@ def solve(
         coulomb = stage.friction_smoothing == 0
         if stage.scheduled:
             if coulomb not in scheduled:
-                schedule = schedule_from_guess(params, settings, schedule_guess)
-                schedule = dataclasses.replace(schedule, coulomb=coulomb)
-                scheduled[coulomb] = _compile(transcribe(params, settings, schedule))
+                if schedule is None:
+                    schedule = schedule_from_guess(params, settings, schedule_guess)
+                variant = dataclasses.replace(schedule, coulomb=coulomb)
+                scheduled[coulomb] = _compile(transcribe(params, settings, variant))
             compiled = scheduled[coulomb]
         else:
             compiled = full
