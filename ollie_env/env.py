@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import features as ft
-from .control import TrackingGains, pd_effort
+from .control import TrackingGains
 from .ground import Ground
 from .metrics import peak_wheel_height
 from .model import JOINT_DOFS, NU, U_IS_FORCE, SkaterParams
@@ -282,6 +282,15 @@ class OllieEnv(gym.Env):
         self.step_durations = np.diff(ref["t"])
         if np.any(self.step_durations <= 0):
             raise ReferenceError(f"{ref.source}: times must increase")
+        # per node and per actuator as Python floats, for the scalar step
+        self._step_durations = self.step_durations.tolist()
+        self._pd_rows = list(
+            zip(self._feedforward.tolist(), self.ref_q.tolist(), self.ref_dq.tolist())
+        )
+        self._kp, self._kd = self.kp.tolist(), self.kd.tolist()
+        self._pd_reach = self.pd_range.tolist()
+        span = self.effort_high - self.effort_low
+        self._effort_span = (self.effort_low.tolist(), span.tolist())
         gap = ref["contact_gap"]
         touching = np.stack(
             [gap[:, ref.contact(name)] < CONTACT_TOL for name in CONTACT_NAMES], axis=1
@@ -365,21 +374,21 @@ class OllieEnv(gym.Env):
         action = np.asarray(action, dtype=float)
         if action.shape != (NU,):
             raise ValueError(f"action must have shape ({NU},), got {action.shape}")
+        values = action.tolist()  # Python floats from here on: this runs every step
         # a finite sum is the common case; huge finite entries may overflow it
-        if not math.isfinite(action.sum()) and not np.isfinite(action).all():
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action}")
-        action = np.minimum(np.maximum(action, -1.0), 1.0)
         k = self.node
-        effort = self._effort(action, k)
+        effort = self._effort([min(max(a, -1.0), 1.0) for a in values], k)
         before = self._state.contacts
-        self.sim.step(effort, self.step_durations[k])
+        self.sim.step(effort, self._step_durations[k])
         self.node = k + 1
         self._state = state = self._read_state()
         self._wheel_gaps.append(state.gaps[:2])
         # NaN and infinity survive a sum: one check for every body quantity
         finite = math.isfinite(sum(state.features))
         terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
-        reward = sum(w * t for w, t in zip(self._weights, terms.values()))
+        reward = sum([w * t for w, t in zip(self._weights, terms.values())])
         fall = self._termination_reason(state) if finite else "non-finite state"
         terminated = fall is not None and (self.early_termination or not finite)
         truncated = not terminated and self.node >= self.last_node
@@ -437,12 +446,22 @@ class OllieEnv(gym.Env):
             self._renderer = None
 
     # ------------------------------------------------------------ internals
-    def _effort(self, action: np.ndarray, k: int) -> np.ndarray:
+    def _effort(self, action: list[float], k: int) -> list[float]:
+        """The efforts (SI, ``U_NAMES`` order) of a clipped action at node ``k``.
+
+        Scalar arithmetic in the same order as :func:`ollie_env.control.pd_effort`
+        on arrays (the same floats, without numpy's per-call overhead).
+        """
         if self.action_mode == "effort":
-            return self.effort_low + (action + 1.0) * 0.5 * (self.effort_high - self.effort_low)
-        s = self._state  # its joint coordinates are lists: numpy takes them as they are
-        target = self.ref_q[k] + action * self.pd_range
-        return pd_effort(self._feedforward[k], target, self.ref_dq[k], s.q, s.dq, self.kp, self.kd)
+            return [lo + (a + 1.0) * 0.5 * span for a, lo, span in zip(action, *self._effort_span)]
+        s = self._state
+        feedforward, q_ref, dq_ref = self._pd_rows[k]
+        return [
+            f + kp * (r + a * reach - q) + kd * (rd - d)
+            for f, kp, r, a, reach, q, kd, rd, d in zip(
+                feedforward, self._kp, q_ref, action, self._pd_reach, s.q, self._kd, dq_ref, s.dq
+            )
+        ]
 
     def _tracking_features(
         self,
@@ -549,7 +568,7 @@ class OllieEnv(gym.Env):
         # per node, precomputed: the phase and the reference ahead; the board's
         # own pose is subtracted from the reference's board pose
         n = self._node_features[self.node]
-        obs = np.array(
+        values = (
             [
                 by - self.ground.level_at(bx), tb, bvx, bvy, wb,
                 px - bx, py - by, tp, pvx - bvx, pvy - bvy, wp,
@@ -559,9 +578,12 @@ class OllieEnv(gym.Env):
             ]
         )  # fmt: skip
         if self.obs_noise > 0:
+            obs = np.array(values)
             obs += self.np_random.normal(0.0, self.obs_noise, OBS_SIZE) * self._noise_mask
-        # cast, then clip to the (float32) bounds: the same as clipping first
-        obs = obs.astype(np.float32)
+            obs = obs.astype(np.float32)
+        else:  # each float rounded to float32 once, as the cast above rounds it
+            obs = np.array(values, dtype=np.float32)
+        # clip to the (float32) bounds: the same as clipping before the cast
         space = self.observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 

@@ -23,15 +23,17 @@ the same inputs give bit-identical results, on a new simulator or on one
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pymunk
 
 try:  # Chipmunk's C API: three times faster than pymunk's Python properties
+    from pymunk._chipmunk import ffi as _ffi
     from pymunk._chipmunk import lib as _chipmunk
 except ImportError:  # pragma: no cover - a pymunk without the cffi module
-    _chipmunk = None
+    _ffi = _chipmunk = None
 try:  # one C call for every body's state (pymunk >= 6.6)
     import pymunk.batch as _batch
 
@@ -74,6 +76,32 @@ def _batch_layout() -> tuple[int, ...] | None:
 
 _BATCH_LAYOUT = _batch_layout()
 
+
+class _BatchReader:
+    """Every body's state in one C call, with less Python around it than ``pymunk.batch``.
+
+    It calls the C iterator that ``pymunk.batch.get_space_bodies`` calls, on a
+    request built once, and unpacks the floats straight into a list (2 us a
+    read instead of 4). :meth:`OllieSim.__init__` checks its output against
+    ``pymunk.batch``'s and falls back to that where they differ.
+    """
+
+    def __init__(self) -> None:
+        self._buffer = _batch.Buffer()
+        self._floats = self._buffer._float_arr
+        self._request = _ffi.new("pmBatchedData *")
+        self._request.fields = _BATCH_FIELDS.value
+        self._request.floatArray = self._floats
+        self._request.intArray = self._buffer._int_arr
+        self._iterator = _ffi.addressof(_chipmunk, "pmSpaceBodyGetIteratorFuncBatched")
+
+    def read(self, space: pymunk.Space, count: int) -> list[float]:
+        """The first ``count`` packed floats of ``space``'s bodies (``_BATCH_LAYOUT`` order)."""
+        self._floats.num = 0
+        _chipmunk.cpSpaceEachBody(space._space, self._iterator, self._request)
+        return _ffi.unpack(self._floats.arr, count)
+
+
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
@@ -83,6 +111,31 @@ COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 ACTUATOR_STIFFNESS = 1e-8
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
+
+
+def _public_batch_read(space: pymunk.Space, buffer, count: int) -> list[float]:
+    """The first ``count`` packed floats of ``space``'s bodies through ``pymunk.batch``."""
+    buffer.clear()
+    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
+    return memoryview(buffer.float_buf()).cast("d")[:count].tolist()
+
+
+def _direct_reader() -> _BatchReader | None:
+    """A :class:`_BatchReader`, where it reads a probe space exactly as ``pymunk.batch`` does."""
+    if _batch is None or _ffi is None:
+        return None
+    space = pymunk.Space()
+    for k in range(2):
+        body = pymunk.Body(1.0, 1.0)
+        body.position, body.angle = (1.0 + k, 2.0 + k), 3.0 + k
+        body.velocity, body.angular_velocity = (4.0 + k, 5.0 + k), 6.0 + k
+        space.add(body)
+    try:
+        reader = _BatchReader()
+        direct = reader.read(space, 12)
+    except (AttributeError, TypeError, _ffi.error):  # pragma: no cover - another pymunk
+        return None
+    return reader if direct == _public_batch_read(space, _batch.Buffer(), 12) else None
 
 
 @dataclass(frozen=True)
@@ -113,10 +166,14 @@ class OllieSim:
         #: use Chipmunk's C API for the per-substep work (bit-identical results)
         self.fast = _chipmunk is not None
         self._lo, self._hi = (np.array(b, dtype=float) for b in self.params.effort_bounds())
+        self._bounds = tuple(zip(self._lo.tolist(), self._hi.tolist()))  # per effort (lo, hi)
         self._build_ground()
         self._build_bodies()
         self._build_joints()
         self._batch = None
+        self._reader: _BatchReader | None = None
+        self._constraint_handles = tuple(joint._constraint for joint in self._constraints)
+        self._body_handles = tuple(body._body for body in self._bodies[1:])  # not the ground
         self.restart()
         if self.fast and _BATCH_LAYOUT is not None:
             ids = _batch.Buffer()
@@ -124,6 +181,7 @@ class OllieSim:
             order = list(memoryview(ids.int_buf()).cast("P"))[: len(BODY_NAMES)]
             if order == [self.bodies[n].id for n in BODY_NAMES]:  # the space's order is ours
                 self._batch = _batch.Buffer()
+                self._reader = _direct_reader()
 
     def restart(self) -> None:
         """Start over in a new pymunk space, as if the simulator were new.
@@ -147,14 +205,27 @@ class OllieSim:
         # one step without shapes and with no force allowed in the joints:
         # Chipmunk clamps each joint's accumulated impulse to zero, and the
         # bodies' bias velocities (contact corrections) are spent and zeroed
-        for joint in self._constraints:
-            joint.max_force = 0.0
-        space.step(1e-3)
-        for joint in self._constraints:
-            joint.max_force = math.inf
-        for body in self._bodies[1:]:  # the ground's static body never moves
-            body.position, body.angle = (0.0, 0.0), 0.0
-            body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
+        if self.fast:  # the same setters pymunk's properties call, without their overhead
+            c = _chipmunk
+            for handle in self._constraint_handles:
+                c.cpConstraintSetMaxForce(handle, 0.0)
+            space.step(1e-3)
+            for handle in self._constraint_handles:
+                c.cpConstraintSetMaxForce(handle, math.inf)
+            for handle in self._body_handles:
+                c.cpBodySetPosition(handle, (0.0, 0.0))
+                c.cpBodySetAngle(handle, 0.0)
+                c.cpBodySetVelocity(handle, (0.0, 0.0))
+                c.cpBodySetAngularVelocity(handle, 0.0)
+        else:
+            for joint in self._constraints:
+                joint.max_force = 0.0
+            space.step(1e-3)
+            for joint in self._constraints:
+                joint.max_force = math.inf
+            for body in self._bodies[1:]:  # the ground's static body never moves
+                body.position, body.angle = (0.0, 0.0), 0.0
+                body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
         space.add(*self._shapes)
         space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
         self.space = space
@@ -315,14 +386,18 @@ class OllieSim:
         ``BODY_NAMES`` order, centres of mass, SI units, world frame.
         """
         n = len(BODY_NAMES)
-        if self.fast and self._batch is not None:
-            buffer = self._batch
-            buffer.clear()
-            _batch.get_space_bodies(self.space, _BATCH_FIELDS, buffer)
-            flat = memoryview(buffer.float_buf()).cast("d")[: 6 * n].tolist()
+        if self.fast and self._reader is not None:
+            f = self._reader.read(self.space, 6 * n)
+            if _BATCH_LAYOUT == (0, 1, 2, 3, 4, 5) and n == 7:  # unrolled: this runs every step
+                return [f[0:6], f[6:12], f[12:18], f[18:24], f[24:30], f[30:36], f[36:42]]
+        elif self.fast and self._batch is not None:
+            f = _public_batch_read(self.space, self._batch, 6 * n)
+        else:
+            f = None
+        if f is not None:
             if _BATCH_LAYOUT == (0, 1, 2, 3, 4, 5):
-                return [flat[i : i + 6] for i in range(0, 6 * n, 6)]
-            return [[flat[i + j] for j in _BATCH_LAYOUT] for i in range(0, 6 * n, 6)]
+                return [f[i : i + 6] for i in range(0, 6 * n, 6)]
+            return [[f[i + j] for j in _BATCH_LAYOUT] for i in range(0, 6 * n, 6)]
         bodies = [self.bodies[name] for name in BODY_NAMES]
         if self.fast:
             c = _chipmunk
@@ -390,26 +465,46 @@ class OllieSim:
 
     def _advance(self, dt: float, substeps: int) -> None:
         """``substeps`` physics steps of ``dt`` [s] with the efforts held."""
-        self.space.step(dt)  # pymunk's own step first: its checks and bookkeeping
-        if self.fast:  # the rest straight through Chipmunk (no callbacks queued)
-            step, handle = _chipmunk.cpSpaceStep, self.space._space
-            for _ in range(substeps - 1):
-                step(handle, dt)
+        space = self.space
+        if not self.fast or space._bodies_to_check:
+            # pymunk's own step: it checks new bodies' masses, and runs the
+            # additions, removals and post-step callbacks queued during a step
+            space.step(dt)
+            substeps -= 1
+        if self.fast:
+            # straight through Chipmunk: nothing is queued (this simulator adds
+            # and removes nothing during a step), so pymunk's step would only
+            # add its Python overhead; the space is locked as pymunk locks it
+            step, handle = _chipmunk.cpSpaceStep, space._space
+            space._locked = True
+            try:
+                for _ in range(substeps):
+                    step(handle, dt)
+            finally:
+                space._locked = False
         else:
-            for _ in range(substeps - 1):
-                self.space.step(dt)
+            for _ in range(substeps):
+                space.step(dt)
 
-    def step(self, u: np.ndarray, duration: float | None = None) -> None:
+    def step(self, u: np.ndarray | Sequence[float], duration: float | None = None) -> None:
         """Advance one control step with constant efforts ``u`` (SI, ``U_NAMES`` order).
 
         ``duration`` overrides the control step [s] (a reference's nodes are not
         evenly spaced); the number of substeps stays ``config.substeps``.
         """
-        self.effort = np.minimum(np.maximum(np.asarray(u, dtype=float), self._lo), self._hi)
+        if isinstance(u, np.ndarray) and u.ndim == 1:
+            values = u.tolist()
+        else:
+            values = np.asarray(u, dtype=float).ravel().tolist()
+        if len(values) != len(self._bounds):
+            raise ValueError(f"u must hold {len(self._bounds)} efforts, got {len(values)}")
+        # clipped to the bounds as np.minimum(np.maximum(u, lo), hi) would (NaN stays NaN)
+        clipped = tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(values, self._bounds))
+        self.effort = np.array(clipped)
         duration = self.config.control_dt if duration is None else float(duration)
         dt = duration / self.config.substeps
         self.deck_strikes = {"tail": False, "nose": False}
-        self._apply_effort(tuple(self.effort.tolist()))
+        self._apply_effort(clipped)
         self._advance(dt, self.config.substeps)
         self.time += duration
 

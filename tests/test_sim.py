@@ -214,8 +214,13 @@ def test_state_rows_match_the_body_properties(so):
     sim = OllieSim()
     sim.set_state_from_reference(so, 30)
     sim.step(so["u"][30])
+    assert sim._reader is not None  # the direct batch read is in use on this pymunk
     rows = np.array(sim.state_rows())
     for i, name in enumerate(BODY_NAMES):
         body = sim.bodies[name]
         expected = [*body.position, body.angle, *body.velocity, body.angular_velocity]
         assert rows[i].tolist() == expected
+    sim._reader = None  # pymunk.batch's public call, the fallback
+    assert sim.state_rows() == rows.tolist()
+    sim._batch = None  # one C call per body, the last resort
+    assert sim.state_rows() == rows.tolist()
