@@ -1,10 +1,20 @@
 """Environment speed: Ollie-v0 against Gymnasium's Hopper-v5 (MuJoCo), same run.
 
-    python benchmarks/env_bench.py --steps 20000
+    python benchmarks/env_bench.py --steps 20000 --repeats 5
 
 Random actions, resets on episode end, through ``gym.make`` (so both carry
-Gymnasium's standard wrappers). Hopper-v5 needs ``pip install mujoco``; it is
-reported as missing otherwise. ``--profile`` prints where Ollie-v0's time goes.
+Gymnasium's standard wrappers). Two ways of drawing the actions, both timed:
+
+- ``sampled``: ``env.action_space.sample()`` inside the timed loop (what a
+  random-action rollout costs in all);
+- ``pre-drawn``: the same sampler's actions drawn before the clock starts (what
+  the environment itself costs: ``step`` and ``reset``).
+
+The environments take turns, repeat after repeat, so that a change in the
+machine's load reaches all of them alike; every turn replays the same seeded
+actions, and each row reports the best and the median turn. Hopper-v5 needs
+``pip install mujoco``; it is reported as missing otherwise. ``--profile``
+prints where Ollie-v0's time goes.
 """
 
 from __future__ import annotations
@@ -13,52 +23,76 @@ import argparse
 import cProfile
 import platform
 import pstats
+import statistics
 import time
 
 import gymnasium as gym
 
 import ollie_env  # noqa: F401  (registers Ollie-v0)
 
+CANDIDATES = (
+    ("Ollie-v0", {}),
+    ("Ollie-v0", {"action_mode": "effort"}),
+    ("Hopper-v5", {}),
+)
 
-def steps_per_second(env_id: str, steps: int, seed: int = 0, **kwargs) -> float:
-    env = gym.make(env_id, **kwargs)
-    env.reset(seed=seed)
+
+def timed_run(env: gym.Env, steps: int, seed: int, predrawn: bool) -> float:
+    """Steps per second over ``steps`` random-action steps from ``reset(seed=seed)``."""
     env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)] if predrawn else None
+    env.reset(seed=seed)
     start = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+    for i in range(steps):
+        action = actions[i] if actions is not None else env.action_space.sample()
+        _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
-    rate = steps / (time.perf_counter() - start)
-    env.close()
-    return rate
+    return steps / (time.perf_counter() - start)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--repeats", type=int, default=5, help="turns per environment")
     parser.add_argument("--profile", action="store_true")
     args = parser.parse_args()
+    if args.steps < 1 or args.repeats < 1:
+        parser.error("--steps and --repeats must be at least 1")
     print(f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
-    rows = []
-    for env_id, kwargs in (
-        ("Ollie-v0", {}),
-        ("Ollie-v0", {"action_mode": "effort"}),
-        ("Hopper-v5", {}),
-    ):
+    envs = {}
+    for env_id, kwargs in CANDIDATES:
+        label = env_id + (f" {kwargs}" if kwargs else "")
         try:
-            rate = max(steps_per_second(env_id, args.steps, **kwargs) for _ in range(args.repeats))
+            envs[label] = gym.make(env_id, **kwargs)
         except (gym.error.DependencyNotInstalled, ImportError) as exc:
             print(f"{env_id}: not run ({exc})")
-            continue
-        label = env_id + (f" {kwargs}" if kwargs else "")
-        rows.append((label, rate))
-        print(f"{label:40s} {rate:9.0f} steps/s", flush=True)
-    hopper = dict(rows).get("Hopper-v5")
-    if hopper:
-        ollie = dict(rows)["Ollie-v0"]
-        print(f"Ollie-v0 / Hopper-v5 = {ollie / hopper:.2f} (target >= 1)")
+    rates: dict[tuple[str, str], list[float]] = {}
+    for _ in range(args.repeats):
+        for label, env in envs.items():
+            for mode in ("sampled", "pre-drawn"):
+                rate = timed_run(env, args.steps, seed=0, predrawn=mode == "pre-drawn")
+                rates.setdefault((label, mode), []).append(rate)
+    print(f"steps/s, {args.repeats} turns of {args.steps} steps each (best / median)")
+    print(f"{'environment':40s} {'sampled':>17s} {'pre-drawn':>17s}")
+    for label in envs:
+        cells = [
+            f"{max(rates[label, m]):8.0f} / {statistics.median(rates[label, m]):6.0f}"
+            for m in ("sampled", "pre-drawn")
+        ]
+        print(f"{label:40s} {cells[0]:>17s} {cells[1]:>17s}")
+    if "Hopper-v5" in envs:
+        for mode in ("sampled", "pre-drawn"):
+            best = max(rates["Ollie-v0", mode]) / max(rates["Hopper-v5", mode])
+            median = statistics.median(rates["Ollie-v0", mode]) / statistics.median(
+                rates["Hopper-v5", mode]
+            )
+            print(
+                f"Ollie-v0 / Hopper-v5, {mode:9s}: {best:.2f} best, {median:.2f} median "
+                "(target >= 1)"
+            )
+    for env in envs.values():
+        env.close()
     if args.profile:
         env = gym.make("Ollie-v0")
         env.reset(seed=0)

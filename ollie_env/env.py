@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import operator
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -81,12 +82,15 @@ class _Reading:
         return np.array(self.rows)
 
 
-#: Physics for learning: half the check's substeps and a third of its solver
-#: iterations. Zero-action PD tracking from the first node with it stays within
-#: 0.4 cm (SO), 1.0 cm (RO), 1.4 cm (OD) board RMS of the check's settings (20
-#: substeps, 60 iterations), as close as 30 iterations came. Fewer substeps cost
-#: the shipped policies' success (8 substeps: SO 87 %, RO 90 %; 10: 89 %, 100 %).
-ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=20)
+#: Physics for learning: half the check's substeps, a sixth of its solver
+#: iterations and a spatial hash for the collision search (benchmarks/env_bench.py).
+#: Zero-action PD tracking from the first node stays within 1.0 cm (SO), 3.5 cm
+#: (RO), 5.5 cm (OD, which falls either way) and 1.1 cm (OU) board-centre RMS of
+#: the same run at the check's settings (20 substeps, 60 iterations); 20
+#: iterations came within 0.1, 3.0, 1.4 and 2.2 cm. The shipped policies, trained
+#: with 30 and 20 iterations, land about as often (SO 89 %, RO 96 % over seeds
+#: 0-99; 8 substeps: 85 %, 87 %).
+ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=10, spatial_hash_cell=2.0)
 
 
 class OllieEnv(gym.Env):
@@ -479,8 +483,9 @@ class OllieEnv(gym.Env):
         """
         half = self.params.deck_length / 2
         bx, by, th, vx, vy, w = rows[ft.BOARD]
-        com_x = sum(c * r[0] for c, r in zip(self._com_weights, rows))
-        com_y = sum(c * r[1] for c, r in zip(self._com_weights, rows))
+        weights = self._com_weights  # the board's weight is zero
+        com_x = sum([c * r[0] for c, r in zip(weights, rows)])
+        com_y = sum([c * r[1] for c, r in zip(weights, rows)])
         (f0x, f0y), (f1x, f1y) = feet
         return [*q, *dq, f0x, f0y, f1x, f1y, bx, by, half * th, vx, vy, half * w, com_x, com_y]
 
@@ -515,7 +520,7 @@ class OllieEnv(gym.Env):
     def _reward_terms(self, state: _Reading) -> dict[str, float]:
         """Each term's kernel ``exp(-scale * squared error)`` against the reference node."""
         k = self.node
-        sq = [(a - b) ** 2 for a, b in zip(state.features, self._ref_features[k])]
+        sq = [d * d for d in map(operator.sub, state.features, self._ref_features[k])]
         errors = (  # each term's squares summed, written out: this runs every step
             sq[0] + sq[1] + sq[2] + sq[3] + sq[4],
             sq[5] + sq[6] + sq[7] + sq[8] + sq[9],
@@ -523,7 +528,7 @@ class OllieEnv(gym.Env):
             sq[14] + sq[15] + sq[16],
             sq[17] + sq[18] + sq[19],
             sq[20] + sq[21],
-            float(sum(a != b for a, b in zip(state.contacts, self._ref_touching[k]))),
+            float(sum(map(operator.ne, state.contacts, self._ref_touching[k]))),
         )
         exp = math.exp
         return dict(zip(REWARD_TERMS, [exp(-s * e) for s, e in zip(self._scales, errors)]))
@@ -543,7 +548,8 @@ class OllieEnv(gym.Env):
             return "torso tilted past limit"
         if abs(_wrap(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
             return "board flipped"
-        off = all(self._off_deck(along, normal) for along, normal in state.feet)
+        (back_along, back_normal), (front_along, front_normal) = state.feet
+        off = self._off_deck(back_along, back_normal) and self._off_deck(front_along, front_normal)
         self._off_board_steps = self._off_board_steps + 1 if off else 0
         if self._off_board_steps > self.max_off_board:
             return "lost the board"

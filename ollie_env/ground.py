@@ -37,7 +37,10 @@ class Ground:
         before, after = self.levels()
         return np.where(np.asarray(x) < self.edge_x, before, after)
 
+    def __post_init__(self) -> None:
+        # the two levels, kept for level_at (it runs several times a simulator step)
+        object.__setattr__(self, "_levels", self.levels())
+
     def level_at(self, x: float) -> float:
         """Ground height [m] under one x [m] (the scalar form of :meth:`height_at`)."""
-        before, after = self.levels()
-        return before if x < self.edge_x else after
+        return self._levels[0] if x < self.edge_x else self._levels[1]

@@ -109,6 +109,7 @@ COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 #: stiffness of the springs that carry the efforts [N m/rad, N/m]: so soft that
 #: over the joints' range the spring's own variation is below 1e-7 N (m)
 ACTUATOR_STIFFNESS = 1e-8
+SPATIAL_HASH_CELLS = 20  # the hash table's size, when SimConfig asks for a spatial hash
 _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 
@@ -145,6 +146,19 @@ class SimConfig:
     control_dt: float = 0.01  # s
     substeps: int = 20
     iterations: int = 60  # pymunk solver iterations per physics step
+    #: cell size [m] of a spatial hash for the collision search; 0 keeps
+    #: Chipmunk's bounding-box tree. With this scene's seven moving shapes a
+    #: hash of 2 m cells finds the same pairs about 10 % faster per step.
+    spatial_hash_cell: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("control_dt", "substeps", "iterations"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"SimConfig.{name} must be positive, got {getattr(self, name)!r}")
+        if not self.spatial_hash_cell >= 0:
+            raise ValueError(
+                f"SimConfig.spatial_hash_cell must be >= 0 [m], got {self.spatial_hash_cell!r}"
+            )
 
     @property
     def physics_dt(self) -> float:
@@ -166,7 +180,7 @@ class OllieSim:
         #: use Chipmunk's C API for the per-substep work (bit-identical results)
         self.fast = _chipmunk is not None
         self._lo, self._hi = (np.array(b, dtype=float) for b in self.params.effort_bounds())
-        self._bounds = tuple(zip(self._lo.tolist(), self._hi.tolist()))  # per effort (lo, hi)
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()  # for the scalar clip
         self._build_ground()
         self._build_bodies()
         self._build_joints()
@@ -174,6 +188,8 @@ class OllieSim:
         self._reader: _BatchReader | None = None
         self._constraint_handles = tuple(joint._constraint for joint in self._constraints)
         self._body_handles = tuple(body._body for body in self._bodies[1:])  # not the ground
+        self._all_body_handles = tuple(body._body for body in self._bodies)
+        self._shape_handles = tuple(shape._shape for shape in self._shapes)
         self.restart()
         if self.fast and _BATCH_LAYOUT is not None:
             ids = _batch.Buffer()
@@ -184,57 +200,105 @@ class OllieSim:
                 self._reader = _direct_reader()
 
     def restart(self) -> None:
-        """Start over in a new pymunk space, as if the simulator were new.
+        """Start over in a new Chipmunk space, as if the simulator were new.
 
         The bodies, shapes and joints move to a new space, at rest at the
         origin, with no contacts cached and every joint's accumulated impulse
         (Chipmunk's warm start) zeroed. The next run is bit-identical to one
-        on a newly built simulator, at 40 % of the cost of building one (0.12
-        against 0.30 ms) and without the garbage a discarded simulator leaves.
+        on a newly built simulator (tested), at a fifth of the cost of
+        building one, and without the garbage a discarded simulator leaves.
         """
-        old = getattr(self, "space", None)
-        if old is not None:
-            old.remove(*self._shapes, *self._constraints, *self._bodies)
-        space = pymunk.Space()
-        space.gravity = (0.0, -self.params.gravity)
-        space.iterations = self.config.iterations
-        # pymunk tolerates this much overlap uncorrected; its default (0.1) is
-        # meant for pixels and would be 10 cm here
-        space.collision_slop = COLLISION_SLOP
-        space.add(*self._bodies, *self._constraints)
-        # one step without shapes and with no force allowed in the joints:
-        # Chipmunk clamps each joint's accumulated impulse to zero, and the
-        # bodies' bias velocities (contact corrections) are spent and zeroed
-        if self.fast:  # the same setters pymunk's properties call, without their overhead
-            c = _chipmunk
-            for handle in self._constraint_handles:
-                c.cpConstraintSetMaxForce(handle, 0.0)
-            space.step(1e-3)
-            for handle in self._constraint_handles:
-                c.cpConstraintSetMaxForce(handle, math.inf)
-            for handle in self._body_handles:
-                c.cpBodySetPosition(handle, (0.0, 0.0))
-                c.cpBodySetAngle(handle, 0.0)
-                c.cpBodySetVelocity(handle, (0.0, 0.0))
-                c.cpBodySetAngularVelocity(handle, 0.0)
+        space = getattr(self, "space", None)
+        if space is None or not self._can_swap(space):
+            self._restart_in_new_pymunk_space(space)
         else:
-            for joint in self._constraints:
-                joint.max_force = 0.0
-            space.step(1e-3)
-            for joint in self._constraints:
-                joint.max_force = math.inf
-            for body in self._bodies[1:]:  # the ground's static body never moves
-                body.position, body.angle = (0.0, 0.0), 0.0
-                body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
-        space.add(*self._shapes)
-        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
-        self.space = space
+            self._restart_in_new_chipmunk_space(space)
         self.time = 0.0
         self.effort = np.zeros(5)
         self._apply_effort((0.0,) * 5)
         #: deck ends that struck the ground during the last step (sub-step impacts
         #: that are over by the step's end would otherwise go unseen)
         self.deck_strikes = {"tail": False, "nose": False}
+
+    def _configure(self, space: pymunk.Space) -> None:
+        space.gravity = (0.0, -self.params.gravity)
+        space.iterations = self.config.iterations
+        # pymunk tolerates this much overlap uncorrected; its default (0.1) is
+        # meant for pixels and would be 10 cm here
+        space.collision_slop = COLLISION_SLOP
+        if self.config.spatial_hash_cell > 0:
+            space.use_spatial_hash(self.config.spatial_hash_cell, SPATIAL_HASH_CELLS)
+
+    def _restart_in_new_pymunk_space(self, old: pymunk.Space | None) -> None:
+        """Restart through pymunk's API: a new ``pymunk.Space`` (what the first build uses)."""
+        if old is not None:
+            old.remove(*self._shapes, *self._constraints, *self._bodies)
+        space = pymunk.Space()
+        self._configure(space)
+        space.add(*self._bodies, *self._constraints)
+        # one step without shapes and with no force allowed in the joints:
+        # Chipmunk clamps each joint's accumulated impulse to zero, and the
+        # bodies' bias velocities (contact corrections) are spent and zeroed
+        for joint in self._constraints:
+            joint.max_force = 0.0
+        space.step(1e-3)
+        for joint in self._constraints:
+            joint.max_force = math.inf
+        for body in self._bodies[1:]:  # the ground's static body never moves
+            body.position, body.angle = (0.0, 0.0), 0.0
+            body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
+        space.add(*self._shapes)
+        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
+        self.space = space
+
+    def _can_swap(self, space: pymunk.Space) -> bool:
+        """Whether this pymunk keeps its Chipmunk space and handlers where the swap expects."""
+        return (
+            self.fast
+            and isinstance(getattr(space, "_handlers", None), dict)
+            and hasattr(space, "_space")
+            and not space._locked
+        )
+
+    def _restart_in_new_chipmunk_space(self, space: pymunk.Space) -> None:
+        """Restart by giving the same ``pymunk.Space`` a new Chipmunk space underneath.
+
+        The same C calls, in the same order, as :meth:`_restart_in_new_pymunk_space`
+        (pymunk's add and remove call them too), without pymunk's Python
+        bookkeeping of every object: its dictionaries of bodies, shapes and
+        joints stay as they are, since the objects do not change.
+        """
+        c = _chipmunk
+        old = space._space
+        for handle in self._shape_handles:
+            c.cpSpaceRemoveShape(old, handle)
+        for handle in self._constraint_handles:
+            c.cpSpaceRemoveConstraint(old, handle)
+        for handle in self._all_body_handles:
+            c.cpSpaceRemoveBody(old, handle)
+        # a Chipmunk space with pymunk's own finaliser; the old one is freed
+        # (empty) when its last reference goes, at the end of this call
+        space._space = pymunk.Space()._space
+        space._handlers.clear()  # they belong to the old space's handler table
+        self._configure(space)
+        new = space._space
+        for handle in self._all_body_handles:
+            c.cpSpaceAddBody(new, handle)
+        for handle in self._constraint_handles:
+            c.cpSpaceAddConstraint(new, handle)
+        for handle in self._constraint_handles:
+            c.cpConstraintSetMaxForce(handle, 0.0)
+        c.cpSpaceStep(new, 1e-3)
+        for handle in self._constraint_handles:
+            c.cpConstraintSetMaxForce(handle, math.inf)
+        for handle in self._body_handles:
+            c.cpBodySetPosition(handle, (0.0, 0.0))
+            c.cpBodySetAngle(handle, 0.0)
+            c.cpBodySetVelocity(handle, (0.0, 0.0))
+            c.cpBodySetAngularVelocity(handle, 0.0)
+        for handle in self._shape_handles:
+            c.cpSpaceAddShape(new, handle)
+        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
 
     # ------------------------------------------------------------------ build
     def _build_ground(self) -> None:
@@ -437,7 +501,7 @@ class OllieSim:
         return q, dq
 
     # ---------------------------------------------------------------- actuate
-    def _apply_effort(self, u: tuple[float, ...]) -> None:
+    def _apply_effort(self, u: Sequence[float]) -> None:
         """Hold the efforts ``u`` (SI, ``U_NAMES`` order) until the next call.
 
         Sets the actuator springs' rest angles and lengths (see
@@ -492,15 +556,17 @@ class OllieSim:
         ``duration`` overrides the control step [s] (a reference's nodes are not
         evenly spaced); the number of substeps stays ``config.substeps``.
         """
-        if isinstance(u, np.ndarray) and u.ndim == 1:
+        if isinstance(u, list):  # the environment's own efforts: Python floats
+            values = u
+        elif isinstance(u, np.ndarray) and u.ndim == 1:
             values = u.tolist()
         else:
             values = np.asarray(u, dtype=float).ravel().tolist()
-        if len(values) != len(self._bounds):
-            raise ValueError(f"u must hold {len(self._bounds)} efforts, got {len(values)}")
+        if len(values) != len(self._lo_list):
+            raise ValueError(f"u must hold {len(self._lo_list)} efforts, got {len(values)}")
         # clipped to the bounds as np.minimum(np.maximum(u, lo), hi) would (NaN stays NaN)
-        clipped = tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(values, self._bounds))
-        self.effort = np.array(clipped)
+        clipped = [min(max(v, lo), hi) for v, lo, hi in zip(values, self._lo_list, self._hi_list)]
+        self.effort = np.array(clipped, dtype=float)
         duration = self.config.control_dt if duration is None else float(duration)
         dt = duration / self.config.substeps
         self.deck_strikes = {"tail": False, "nose": False}

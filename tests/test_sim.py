@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from ollie_env import kinematics as kin
+from ollie_env.env import ENV_SIM_CONFIG
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
@@ -62,9 +63,11 @@ def test_replay_is_bit_identical(so):
         assert np.array_equal(runs[0][key], runs[1][key])
 
 
-def _board_only(theta: float, height: float):
+def _board_only(theta: float, height: float, restarts: int = 0):
     """A board above flat ground; the rider parked far away, out of reach."""
     sim = OllieSim(config=SimConfig(control_dt=0.002, substeps=10))
+    for _ in range(restarts):
+        sim.restart()
     q = np.array([0.225, height, theta, 20.0, 5.0, 0.0, np.pi / 2, 0.0, 0.3, 0.0, 0.3])
     _place(sim, q, np.zeros(11))
     return sim
@@ -84,8 +87,10 @@ def test_board_dropped_on_its_wheels_does_not_bounce():
     assert abs(sim.bodies["board"].velocity.y) < 1e-2
 
 
-def test_tail_strike_bounces_with_the_restitution():
-    sim = _board_only(np.radians(40), 0.5)
+@pytest.mark.parametrize("restarts", [0, 2])
+def test_tail_strike_bounces_with_the_restitution(restarts):
+    """Also after restart(): the strike's record hangs on a collision handler of the space."""
+    sim = _board_only(np.radians(40), 0.5, restarts)
     board = sim.bodies["board"]
     half = P.deck_length / 2
 
@@ -199,9 +204,11 @@ def _perturbed_run(sim, ref, node, seed, steps=30):
     return np.array(rows)
 
 
-def test_a_restarted_simulator_is_bit_identical_to_a_new_one(so):
+@pytest.mark.parametrize(
+    "config", [SimConfig(substeps=10, iterations=20), ENV_SIM_CONFIG], ids=["tree", "hash"]
+)
+def test_a_restarted_simulator_is_bit_identical_to_a_new_one(so, config):
     """Cached contacts, joint warm starts and bias velocities do not outlive restart()."""
-    config = SimConfig(substeps=10, iterations=20)
     reused = OllieSim(config=config)
     for seed, node in enumerate((0, 2, 8, 0, 20)):
         _perturbed_run(reused, so, (node + 13) % 25, seed + 100)  # a different episode first
