@@ -23,7 +23,7 @@ the same inputs give bit-identical results, on a new simulator or on one
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -236,20 +236,40 @@ class OllieSim:
         space = pymunk.Space()
         self._configure(space)
         space.add(*self._bodies, *self._constraints)
-        # one step without shapes and with no force allowed in the joints:
-        # Chipmunk clamps each joint's accumulated impulse to zero, and the
-        # bodies' bias velocities (contact corrections) are spent and zeroed
+        self._flush_and_park(space.step)
+        space.add(*self._shapes)
+        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
+        self.space = space
+
+    def _flush_and_park(self, step: Callable[[float], None]) -> None:
+        """One ``step`` of the space without shapes and with no force allowed in the
+        joints, then every body at rest at the origin.
+
+        Chipmunk clamps each joint's accumulated impulse (its warm start) to
+        zero, and the bodies' bias velocities (contact corrections) are spent
+        and zeroed.
+        """
+        if self.fast:  # the same setters pymunk's properties call, without their overhead
+            c = _chipmunk
+            for handle in self._constraint_handles:
+                c.cpConstraintSetMaxForce(handle, 0.0)
+            step(1e-3)
+            for handle in self._constraint_handles:
+                c.cpConstraintSetMaxForce(handle, math.inf)
+            for handle in self._body_handles:
+                c.cpBodySetPosition(handle, (0.0, 0.0))
+                c.cpBodySetAngle(handle, 0.0)
+                c.cpBodySetVelocity(handle, (0.0, 0.0))
+                c.cpBodySetAngularVelocity(handle, 0.0)
+            return
         for joint in self._constraints:
             joint.max_force = 0.0
-        space.step(1e-3)
+        step(1e-3)
         for joint in self._constraints:
             joint.max_force = math.inf
         for body in self._bodies[1:]:  # the ground's static body never moves
             body.position, body.angle = (0.0, 0.0), 0.0
             body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
-        space.add(*self._shapes)
-        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
-        self.space = space
 
     def _can_swap(self, space: pymunk.Space) -> bool:
         """Whether this pymunk keeps its Chipmunk space and handlers where the swap expects."""
@@ -286,16 +306,7 @@ class OllieSim:
             c.cpSpaceAddBody(new, handle)
         for handle in self._constraint_handles:
             c.cpSpaceAddConstraint(new, handle)
-        for handle in self._constraint_handles:
-            c.cpConstraintSetMaxForce(handle, 0.0)
-        c.cpSpaceStep(new, 1e-3)
-        for handle in self._constraint_handles:
-            c.cpConstraintSetMaxForce(handle, math.inf)
-        for handle in self._body_handles:
-            c.cpBodySetPosition(handle, (0.0, 0.0))
-            c.cpBodySetAngle(handle, 0.0)
-            c.cpBodySetVelocity(handle, (0.0, 0.0))
-            c.cpBodySetAngularVelocity(handle, 0.0)
+        self._flush_and_park(lambda dt: c.cpSpaceStep(new, dt))
         for handle in self._shape_handles:
             c.cpSpaceAddShape(new, handle)
         space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
