@@ -61,8 +61,8 @@ CONTACT_TOL = 3e-3  # m: a gap below this counts as touching
 OFF_BOARD_GAP = 0.10  # m: a foot this far above the deck (or past its ends) has left it
 LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stretch
 FALL_PELVIS_DROP = 0.25  # m below the reference's lowest pelvis height
-FALL_TORSO_TILT = np.radians(60.0)  # rad from vertical
-FLIP_ANGLE = np.radians(90.0)  # rad of board pitch
+FALL_TORSO_TILT = math.radians(60.0)  # rad from vertical
+FLIP_ANGLE = math.radians(90.0)  # rad of board pitch
 
 
 @dataclass(slots=True)
@@ -88,8 +88,8 @@ class _Reading:
 #: (RO), 5.5 cm (OD, which falls either way) and 1.1 cm (OU) board-centre RMS of
 #: the same run at the check's settings (20 substeps, 60 iterations); 20
 #: iterations came within 0.1, 3.0, 1.4 and 2.2 cm. The shipped policies, trained
-#: with 30 and 20 iterations, land about as often (SO 89 %, RO 96 % over seeds
-#: 0-99; 8 substeps: 85 %, 87 %).
+#: with 30 iterations and the tree, land about as often (SO 89 %, RO 96 % over
+#: seeds 0-99; with 20 iterations 89 % and 100 %; 8 substeps: 85 %, 87 %).
 ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=10, spatial_hash_cell=2.0)
 
 
@@ -198,7 +198,8 @@ class OllieEnv(gym.Env):
     - ``gains``: :class:`~ollie_env.control.TrackingGains` (or a dict of them) of
       the PD mode.
     - ``sim_config``: :class:`~ollie_env.sim.SimConfig` (physics substeps,
-      solver iterations); default 10 substeps per step and 20 iterations.
+      solver iterations, collision search); default ``ENV_SIM_CONFIG``: 10
+      substeps per step of 10 iterations each, a spatial hash of 2 m cells.
     - ``render_mode``: "rgb_array" (frames (H, W, 3) uint8, the reference as a
       faint ghost) or "human" (a matplotlib window).
 
@@ -315,14 +316,19 @@ class OllieEnv(gym.Env):
         self.last_node = last = ref.nodes - 1
         before, after = self.ground.levels()
         self._step_rise = after - before
-        rows = []
+        # per node, the observation's phase and reference ahead (Python floats:
+        # the observation is built from them every step), cut where the board's
+        # own pose is subtracted: (phase and joints 1 ahead, board 1 ahead,
+        # joints 3 ahead, board 3 ahead)
+        self._node_features = []
         for k in range(ref.nodes):
-            row = [np.sin(np.pi * k / last), np.cos(np.pi * k / last)]
+            parts = [(math.sin(math.pi * k / last), math.cos(math.pi * k / last))]
             for ahead in LOOKAHEAD:
                 j = min(k + ahead, last)
-                row += [*self.ref_q[j], *self.ref_pos[j, ft.BOARD], self.ref_angle[j, ft.BOARD]]
-            rows.append(row)
-        self._node_features = rows
+                board = (*self.ref_pos[j, ft.BOARD].tolist(), float(self.ref_angle[j, ft.BOARD]))
+                parts += [tuple(self.ref_q[j].tolist()), board]
+            phase, q1, board1, q3, board3 = parts
+            self._node_features.append((phase + q1, board1, q3, board3))
 
     def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
         """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
@@ -391,7 +397,11 @@ class OllieEnv(gym.Env):
         self._wheel_gaps.append(state.gaps[:2])
         # NaN and infinity survive a sum: one check for every body quantity
         finite = math.isfinite(sum(state.features))
-        terms = self._reward_terms(state) if finite else dict.fromkeys(self.reward_weights, 0.0)
+        if finite:
+            squares = self._squared_errors(state)
+            terms = self._reward_terms(state, squares)
+        else:
+            terms = dict.fromkeys(self.reward_weights, 0.0)
         reward = sum([w * t for w, t in zip(self._weights, terms.values())])
         fall = self._termination_reason(state) if finite else "non-finite state"
         terminated = fall is not None and (self.early_termination or not finite)
@@ -399,7 +409,7 @@ class OllieEnv(gym.Env):
         after = state.contacts
         info: dict[str, Any] = {
             "node": self.node,
-            "tracking_error": self._tracking_error(state) if finite else {},
+            "tracking_error": self._tracking_error(squares) if finite else {},
             "phase": self._phase(),
             "reward_terms": terms,
             "effort": self.sim.effort.copy(),
@@ -517,10 +527,14 @@ class OllieEnv(gym.Env):
     def _phase(self) -> float:
         return self.node / self.last_node
 
-    def _reward_terms(self, state: _Reading) -> dict[str, float]:
-        """Each term's kernel ``exp(-scale * squared error)`` against the reference node."""
-        k = self.node
-        sq = [d * d for d in map(operator.sub, state.features, self._ref_features[k])]
+    def _squared_errors(self, state: _Reading) -> list[float]:
+        """Each tracking feature's squared difference from the reference node's."""
+        return [d * d for d in map(operator.sub, state.features, self._ref_features[self.node])]
+
+    def _reward_terms(self, state: _Reading, sq: list[float]) -> dict[str, float]:
+        """Each term's kernel ``exp(-scale * squared error)`` against the reference node.
+
+        ``sq`` is :meth:`_squared_errors` of ``state``."""
         errors = (  # each term's squares summed, written out: this runs every step
             sq[0] + sq[1] + sq[2] + sq[3] + sq[4],
             sq[5] + sq[6] + sq[7] + sq[8] + sq[9],
@@ -528,17 +542,17 @@ class OllieEnv(gym.Env):
             sq[14] + sq[15] + sq[16],
             sq[17] + sq[18] + sq[19],
             sq[20] + sq[21],
-            float(sum(map(operator.ne, state.contacts, self._ref_touching[k]))),
+            float(sum(map(operator.ne, state.contacts, self._ref_touching[self.node]))),
         )
         exp = math.exp
         return dict(zip(REWARD_TERMS, [exp(-s * e) for s, e in zip(self._scales, errors)]))
 
-    def _tracking_error(self, state: _Reading) -> dict[str, float]:
-        """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference."""
-        ref = self._ref_features[self.node]
-        board = math.hypot(state.features[14] - ref[14], state.features[15] - ref[15])
-        pose = sum((a - b) ** 2 for a, b in zip(state.q, ref[0:5])) / len(state.q)
-        return {"board": board, "pose": math.sqrt(pose)}
+    @staticmethod
+    def _tracking_error(sq: list[float]) -> dict[str, float]:
+        """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference,
+        from the features' squared differences (:meth:`_squared_errors`)."""
+        pose = (sq[0] + sq[1] + sq[2] + sq[3] + sq[4]) / 5
+        return {"board": math.sqrt(sq[14] + sq[15]), "pose": math.sqrt(pose)}
 
     def _termination_reason(self, state: _Reading) -> str | None:
         px, py = state.rows[ft.PELVIS][:2]
@@ -573,14 +587,14 @@ class OllieEnv(gym.Env):
         edge = self.ground.edge_x - bx if self.ground.height > 0 else 5.0
         # per node, precomputed: the phase and the reference ahead; the board's
         # own pose is subtracted from the reference's board pose
-        n = self._node_features[self.node]
+        ahead_1, (x1, y1, a1), q_3, (x3, y3, a3) = self._node_features[self.node]
         values = (
             [
                 by - self.ground.level_at(bx), tb, bvx, bvy, wb,
                 px - bx, py - by, tp, pvx - bvx, pvy - bvy, wp,
                 *s.q, *s.dq, f0x, f0y, f1x, f1y, edge, self._step_rise, *s.contacts,
-                *n[0:7], n[7] - bx, n[8] - by, n[9] - tb,
-                *n[10:15], n[15] - bx, n[16] - by, n[17] - tb,
+                *ahead_1, x1 - bx, y1 - by, a1 - tb,
+                *q_3, x3 - bx, y3 - by, a3 - tb,
             ]
         )  # fmt: skip
         if self.obs_noise > 0:
