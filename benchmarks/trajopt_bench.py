@@ -14,11 +14,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+# one BLAS thread per solve (set before NumPy loads its BLAS): with two solves
+# in parallel on two cores, a second thread per solve only spins against the
+# other solve (SO: 53 s instead of 55 s per solve, a third of the system time)
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

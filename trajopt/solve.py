@@ -61,7 +61,10 @@ DEFAULT_STAGES = (
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
     Stage(True, 2000, 1e-8, acceptable_tol=1e-3),
     Stage(False, 1500, 1e-8, abort_jp=1.0),
-    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
+    # abandoned once J_P passes 30: the four SO solves this stage rescued
+    # peaked at J_P = 7.9, 0.3, 1e-4 and 7e-5; the default SO solve passed 1 by
+    # iteration 59 and reached 347, and used to spend all 500 iterations
+    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True, abort_jp=30.0),
 )
 #: From an earlier solution: straight to the unscheduled problem.
 WARM_STAGES = (
