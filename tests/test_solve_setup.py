@@ -74,3 +74,22 @@ def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(solve_c
         params, settings = build_settings(manoeuvre)
         solve_module.solve_cold(params, settings, seed=8, shifts=(0, -3, 3), printer=None)
         assert [call[0] for call in solve_calls].count(manoeuvre) == attempts
+
+
+def test_a_failed_unscheduled_stage_with_nothing_solved_restarts_from_the_scheduled_end():
+    """Not from its own (possibly diverged) point: the next stage's first iterate is
+    where the scheduled stage ended."""
+    params, settings = build_settings("SO", {"nodes": 12, "pop_node": 4, "peak_node": 7})
+    stages = (
+        solve_module.Stage(True, 15, 1e-4, friction_smoothing=0.5),  # smooth: never "solved"
+        solve_module.Stage(False, 4, 1e-8),  # runs out of iterations
+        solve_module.Stage(False, 1, 1e-8),
+    )
+    lines: list[str] = []
+    result = solve_module.solve(params, settings, stages=stages, printer=lines.append)
+    log = result.stage_log
+    assert [entry["iterations"] for entry in log[1:]] == [4, 1]
+    assert log[0]["J_P"] != pytest.approx(log[1]["J_P"], rel=1e-3)  # the points differ
+    first_iterate = next(line for line in lines if "stage 3" in line and "iter     0" in line)
+    jp_start = float(first_iterate.split("J_P")[1].split()[0])
+    assert jp_start == pytest.approx(log[0]["J_P"], rel=1e-2)

@@ -307,6 +307,7 @@ def solve(
     schedule = None  # read off schedule_guess once, for the first scheduled stage
     previous = None
     best: tuple[np.ndarray, dict, bool] | None = None  # (x, stats, unscheduled)
+    scheduled_end: np.ndarray | None = None  # the last scheduled stage's point
     for i, stage in enumerate(stages):
         if stage.skip_if_solved and best is not None and best[2]:
             continue
@@ -391,12 +392,17 @@ def solve(
         )
         if solved_here:
             best = (x_new, stats, not stage.scheduled)
-        if stage.scheduled or solved_here or best is None:
+        if stage.scheduled:
+            scheduled_end = x_new
+        if stage.scheduled or solved_here or (best is None and scheduled_end is None):
             x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
         # else: a failed unscheduled stage; the next one restarts from the best
-        # solved point (its multipliers belong to another problem: none passed)
+        # solved point, or else from where the scheduled stages ended, not from
+        # the failed stage's (diverged) point; no multipliers: they belong to
+        # another problem
         else:
-            x0, lam_x, lam_g, previous = best[0], None, None, None
+            x0 = best[0] if best is not None else scheduled_end
+            lam_x, lam_g, previous = None, None, None
     if best is not None:
         x0, stats, free_contacts = best
     else:
