@@ -11,6 +11,8 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+from stable_baselines3 import PPO  # noqa: E402
+
 from training import evaluate, train_ppo  # noqa: E402
 from training.artifacts import TrainedPolicy, normaliser_path_for  # noqa: E402
 from training.config import ConfigError, load_config  # noqa: E402
@@ -99,7 +101,7 @@ def test_evaluate_writes_results_and_a_gif(trained_run, tmp_path):
 
 
 def test_resume_continues_from_a_checkpoint(trained_run, tmp_path):
-    checkpoint = sorted((trained_run / "checkpoints").glob("ppo_*_steps.zip"))[-1]
+    checkpoint = trained_run / "checkpoints" / "ppo_256_steps.zip"
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "resumed"
@@ -112,12 +114,24 @@ def test_resume_continues_from_a_checkpoint(trained_run, tmp_path):
             "--resume",
             str(checkpoint),
             "--timesteps",
-            "128",
+            "384",
             "--no-progress",
         ]
     )
     assert code == 0
-    assert (out / "model.zip").is_file()
+    # --timesteps is the total: the 256-step checkpoint goes on to 384 (one 128-step rollout)
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps == 384
+
+
+def test_resume_past_the_total_is_refused_before_anything_is_written(trained_run, tmp_path, capsys):
+    checkpoint = trained_run / "checkpoints" / "ppo_256_steps.zip"
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "resumed"
+    argv = ["--config", str(config), "--out", str(out), "--resume", str(checkpoint)]
+    assert train_ppo.main([*argv, "--timesteps", "256", "--no-progress"]) == 2
+    assert "already at 256 steps" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_a_non_empty_run_folder_is_not_overwritten(trained_run, capsys):

@@ -40,7 +40,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--timesteps", type=float, help="total env steps (default: config)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--config", type=Path, help="hyperparameter YAML (default: ppo.yaml)")
-    parser.add_argument("--resume", type=Path, help="checkpoint .zip to continue from")
+    parser.add_argument(
+        "--resume", type=Path, help="checkpoint .zip to continue from (up to --timesteps in all)"
+    )
     parser.add_argument("--n-envs", type=int, help="parallel environments (default: config)")
     parser.add_argument("--eval-freq", type=int, help="env steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation")
@@ -104,6 +106,15 @@ def train(args: argparse.Namespace) -> Path:
         )
     if args.resume is not None and not args.resume.is_file():
         raise FileNotFoundError(f"checkpoint not found: {args.resume}")
+    if args.resume is not None:
+        # --timesteps is the total to reach: check it before anything is written
+        done = _checkpoint_steps(args.resume)
+        if done >= int(config["run"]["timesteps"]):
+            raise ValueError(
+                f"the checkpoint is already at {done} steps and --timesteps (or the config's "
+                f"run.timesteps) is the total to reach, {config['run']['timesteps']}: "
+                "ask for more"
+            )
     out.mkdir(parents=True, exist_ok=True)
     (out / CONFIG_FILE).write_text(yaml.safe_dump(config, sort_keys=False))
     with (out / COMMAND_FILE).open("a") as f:
@@ -153,7 +164,8 @@ def train(args: argparse.Namespace) -> Path:
         flush=True,
     )
     model.learn(
-        total_timesteps=int(run["timesteps"]),
+        # SB3 counts a resumed run's steps on top of the checkpoint's
+        total_timesteps=int(run["timesteps"]) - model.num_timesteps,
         callback=callbacks,
         progress_bar=not args.no_progress,
         reset_num_timesteps=args.resume is None,
@@ -167,6 +179,14 @@ def train(args: argparse.Namespace) -> Path:
         f.write(f"{model.num_timesteps} steps in {wall:.0f} s\n")
     print(f"done: {model.num_timesteps} steps in {wall / 60:.1f} min; wrote {out}", flush=True)
     return out
+
+
+def _checkpoint_steps(path: Path) -> int:
+    """The environment steps a saved PPO model was trained for (read off its zip)."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    data, _, _ = load_from_zip_file(path, load_data=True, device="cpu")
+    return int(data["num_timesteps"])
 
 
 def main(argv: list[str] | None = None) -> int:
