@@ -204,7 +204,10 @@ class OllieEnv(gym.Env):
       faint ghost) or "human" (a matplotlib window).
 
     ## Version History
-    - v0: first version.
+    - v0: first version. Its physics (``ENV_SIM_CONFIG``) changed before any
+      release: 30, then 20, now 10 solver iterations per substep, and a
+      spatial hash instead of Chipmunk's bounding-box tree (for speed; the
+      shipped policies were re-evaluated on each).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
