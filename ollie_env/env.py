@@ -287,11 +287,11 @@ class OllieEnv(gym.Env):
         self._feedforward = self.ref_u if self.feedforward else np.zeros_like(self.ref_u)
         self.ref_feet = ft.feet_deck(p, self.ref_pos, self.ref_angle)
         self._com_weights = ft.rider_com_weights(p).tolist()
-        self.step_durations = np.diff(ref["t"])
-        if np.any(self.step_durations <= 0):
+        durations = np.diff(ref["t"])
+        if np.any(durations <= 0):
             raise ReferenceError(f"{ref.source}: times must increase")
         # per node and per actuator as Python floats, for the scalar step
-        self._step_durations = self.step_durations.tolist()
+        self._step_durations = durations.tolist()
         self._pd_rows = list(
             zip(self._feedforward.tolist(), self.ref_q.tolist(), self.ref_dq.tolist())
         )

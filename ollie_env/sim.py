@@ -52,6 +52,25 @@ from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
 
 
+def _probe_space(bodies: int) -> pymunk.Space:
+    """A space of ``bodies`` bodies whose six state values are all different
+    (body k: x, y, angle, vx, vy, omega = 1 + k, ..., 6 + k)."""
+    space = pymunk.Space()
+    for k in range(bodies):
+        body = pymunk.Body(1.0, 1.0)
+        body.position, body.angle = (1.0 + k, 2.0 + k), 3.0 + k
+        body.velocity, body.angular_velocity = (4.0 + k, 5.0 + k), 6.0 + k
+        space.add(body)
+    return space
+
+
+def _public_batch_read(space: pymunk.Space, buffer, count: int) -> list[float]:
+    """The first ``count`` packed floats of ``space``'s bodies through ``pymunk.batch``."""
+    buffer.clear()
+    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
+    return memoryview(buffer.float_buf()).cast("d")[:count].tolist()
+
+
 def _batch_layout() -> tuple[int, ...] | None:
     """Where ``pymunk.batch`` puts x, y, angle, vx, vy and omega of a body.
 
@@ -62,13 +81,7 @@ def _batch_layout() -> tuple[int, ...] | None:
     """
     if _batch is None:
         return None
-    space, body = pymunk.Space(), pymunk.Body(1.0, 1.0)
-    body.position, body.angle = (1.0, 2.0), 3.0
-    body.velocity, body.angular_velocity = (4.0, 5.0), 6.0
-    space.add(body)
-    buffer = _batch.Buffer()
-    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
-    packed = memoryview(buffer.float_buf()).cast("d").tolist()[:6]
+    packed = _public_batch_read(_probe_space(1), _batch.Buffer(), 6)
     if sorted(packed) != [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]:
         return None
     return tuple(packed.index(v) for v in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
@@ -82,8 +95,9 @@ class _BatchReader:
 
     It calls the C iterator that ``pymunk.batch.get_space_bodies`` calls, on a
     request built once, and unpacks the floats straight into a list (2 us a
-    read instead of 4). :meth:`OllieSim.__init__` checks its output against
-    ``pymunk.batch``'s and falls back to that where they differ.
+    read instead of 4). It is used only where it reads a probe space exactly
+    as ``pymunk.batch`` does (``_DIRECT_READ``); the simulator falls back to
+    ``pymunk.batch`` elsewhere.
     """
 
     def __init__(self) -> None:
@@ -114,29 +128,19 @@ _GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 
 
-def _public_batch_read(space: pymunk.Space, buffer, count: int) -> list[float]:
-    """The first ``count`` packed floats of ``space``'s bodies through ``pymunk.batch``."""
-    buffer.clear()
-    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
-    return memoryview(buffer.float_buf()).cast("d")[:count].tolist()
-
-
-def _direct_reader() -> _BatchReader | None:
-    """A :class:`_BatchReader`, where it reads a probe space exactly as ``pymunk.batch`` does."""
+def _direct_read_works() -> bool:
+    """Whether a :class:`_BatchReader` reads a probe space exactly as ``pymunk.batch`` does."""
     if _batch is None or _ffi is None:
-        return None
-    space = pymunk.Space()
-    for k in range(2):
-        body = pymunk.Body(1.0, 1.0)
-        body.position, body.angle = (1.0 + k, 2.0 + k), 3.0 + k
-        body.velocity, body.angular_velocity = (4.0 + k, 5.0 + k), 6.0 + k
-        space.add(body)
+        return False
+    space = _probe_space(2)
     try:
-        reader = _BatchReader()
-        direct = reader.read(space, 12)
+        direct = _BatchReader().read(space, 12)
     except (AttributeError, TypeError, _ffi.error):  # pragma: no cover - another pymunk
-        return None
-    return reader if direct == _public_batch_read(space, _batch.Buffer(), 12) else None
+        return False
+    return direct == _public_batch_read(space, _batch.Buffer(), 12)
+
+
+_DIRECT_READ = _direct_read_works()
 
 
 @dataclass(frozen=True)
@@ -187,8 +191,8 @@ class OllieSim:
         self._batch = None
         self._reader: _BatchReader | None = None
         self._constraint_handles = tuple(joint._constraint for joint in self._constraints)
-        self._body_handles = tuple(body._body for body in self._bodies[1:])  # not the ground
         self._all_body_handles = tuple(body._body for body in self._bodies)
+        self._body_handles = self._all_body_handles[1:]  # not the ground's
         self._shape_handles = tuple(shape._shape for shape in self._shapes)
         self.restart()
         if self.fast and _BATCH_LAYOUT is not None:
@@ -197,7 +201,7 @@ class OllieSim:
             order = list(memoryview(ids.int_buf()).cast("P"))[: len(BODY_NAMES)]
             if order == [self.bodies[n].id for n in BODY_NAMES]:  # the space's order is ours
                 self._batch = _batch.Buffer()
-                self._reader = _direct_reader()
+                self._reader = _BatchReader() if _DIRECT_READ else None
 
     def restart(self) -> None:
         """Start over in a new Chipmunk space, as if the simulator were new.

@@ -207,8 +207,9 @@ def _ipopt_options(stage: Stage, warm: bool) -> dict:
 
 
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
-#: every solver it creates (about 3 s each for SO; a solve creates up to eight)
-_DERIVATIVES = ("grad_f", "jac_g", "hess_lag")
+#: every solver it creates (about 3 s each for SO; a solve creates up to eight):
+#: nlpsol's option for each, and the name of the function a solver holds
+_DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
 
 @dataclass
@@ -229,9 +230,7 @@ class _Compiled:
         solver = ca.nlpsol("ollie", "ipopt", self.nlp, {**opts, **self.derivatives})
         if not self.derivatives:
             self.derivatives = {
-                "grad_f": solver.get_function("nlp_grad_f"),
-                "jac_g": solver.get_function("nlp_jac_g"),
-                "hess_lag": solver.get_function("nlp_hess_l"),
+                option: solver.get_function(name) for option, name in _DERIVATIVES.items()
             }
         return solver
 
@@ -394,15 +393,15 @@ def solve(
             best = (x_new, stats, not stage.scheduled)
         if stage.scheduled:
             scheduled_end = x_new
-        if stage.scheduled or solved_here or (best is None and scheduled_end is None):
-            x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
-        # else: a failed unscheduled stage; the next one restarts from the best
+        # after a failed unscheduled stage the next one restarts from the best
         # solved point, or else from where the scheduled stages ended, not from
         # the failed stage's (diverged) point; no multipliers: they belong to
         # another problem
+        restart = best[0] if best is not None else scheduled_end
+        if stage.scheduled or solved_here or restart is None:
+            x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
         else:
-            x0 = best[0] if best is not None else scheduled_end
-            lam_x, lam_g, previous = None, None, None
+            x0, lam_x, lam_g, previous = restart, None, None, None
     if best is not None:
         x0, stats, free_contacts = best
     else:
