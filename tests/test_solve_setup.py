@@ -1,6 +1,8 @@
-"""How a solve is set up: shared derivative functions, and the schedule of a seeded cold start."""
+"""How a solve is set up: one NLP for every stage; the schedule of a seeded cold start."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import casadi as ca
 import numpy as np
@@ -8,6 +10,8 @@ import pytest
 
 from trajopt import solve as solve_module
 from trajopt.guess import initial_guess
+from trajopt.problem import transcribe
+from trajopt.schedule import schedule_from_guess
 from trajopt.settings import build_settings
 
 
@@ -17,8 +21,7 @@ def _toy() -> solve_module._Compiled:
     nlp = {"x": x, "p": p, "f": p * (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2,
            "g": x[0] ** 2 + x[1] ** 2}  # fmt: skip
     jp = ca.Function("J_P", [x], [x[0] * 0])
-    inf = np.full(2, np.inf)
-    return solve_module._Compiled(None, nlp, -inf, inf, np.zeros(1), np.full(1, 1.5), jp)
+    return solve_module._Compiled(None, nlp, jp)
 
 
 def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
@@ -27,14 +30,54 @@ def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
     first = compiled.solver(opts)
     assert set(compiled.derivatives) == {"grad_f", "jac_g", "hess_lag"}
     cached = compiled.derivatives["hess_lag"]
-    second = compiled.solver({**opts, "ipopt.tol": 1e-10})
+    second = compiled.solver(opts)
+    third = compiled.solver({**opts, "ipopt.tol": 1e-10})
     assert compiled.derivatives["hess_lag"] is cached
     kwargs = {"x0": [-1.2, 1.0], "lbg": 0.0, "ubg": 1.5, "p": 1.0}
-    a, b = first(**kwargs), second(**kwargs)
-    assert first.stats()["success"] and second.stats()["success"]
-    np.testing.assert_allclose(np.asarray(a["x"]), np.asarray(b["x"]), atol=1e-7)
+    a, b, c = first(**kwargs), second(**kwargs), third(**kwargs)
+    assert all(s.stats()["success"] for s in (first, second, third))
+    # the later solvers see the NLP as one call of its function: the same iterates, bit for bit
+    assert first.stats()["iter_count"] == second.stats()["iter_count"]
+    np.testing.assert_array_equal(np.asarray(a["x"]), np.asarray(b["x"]))
+    np.testing.assert_allclose(np.asarray(a["x"]), np.asarray(c["x"]), atol=1e-7)
     # the disc binds: the optimum is not Rosenbrock's (1, 1)
-    assert abs(float(ca.sumsqr(b["x"])) - 1.5) < 1e-7
+    assert abs(float(ca.sumsqr(c["x"])) - 1.5) < 1e-7
+
+
+@pytest.mark.parametrize("manoeuvre", ["SO", "OU"])
+def test_a_schedule_changes_bounds_only(manoeuvre):
+    """Every stage shares one NLP: the scheduled variants differ from the full problem in bounds."""
+    params, settings = build_settings(manoeuvre, {})
+    full = transcribe(params, settings)
+    nlp = solve_module._compile(full)
+    expressions = ca.Function("e", [nlp.nlp["x"], nlp.nlp["p"]], [nlp.nlp["f"], nlp.nlp["g"]])
+    rng = np.random.default_rng(0)
+    x, p = rng.uniform(0.1, 1.0, full.variables.size), [1.0, 0.05, 1.0, 1.0]
+    schedule = schedule_from_guess(params, settings, initial_guess(params, settings))
+    for coulomb in (False, True):
+        mode = dataclasses.replace(schedule, coulomb=coulomb)
+        variant = transcribe(params, settings, mode)
+        bounds = solve_module._scheduled_bounds(full, mode)
+        again = solve_module._compile(variant).nlp
+        same = ca.Function("e", [again["x"], again["p"]], [again["f"], again["g"]])
+        for a, b in zip(expressions(x, p), same(x, p)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        # the schedule closes gaps (equality rows) and fixes the forces it switches off
+        free = solve_module._Bounds.of(full)
+        assert np.sum(bounds.lbg == bounds.ubg) > np.sum(free.lbg == free.ubg)
+        assert np.sum(bounds.lbx == bounds.ubx) > np.sum(free.lbx == free.ubx)
+        smooth = _group_slice(full, "smooth_friction")
+        assert np.all(bounds.ubg[smooth] == (np.inf if coulomb else 0.0))
+    assert np.all(np.isinf(free.ubg[smooth])) and np.all(np.isinf(free.lbg[smooth]))
+
+
+def _group_slice(prob, name: str) -> slice:
+    offset = 0
+    for group, _, lo, _ in prob.constraints.groups:
+        if group == name:
+            return slice(offset, offset + lo.size)
+        offset += lo.size
+    raise KeyError(name)
 
 
 class _Failed:

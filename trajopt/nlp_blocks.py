@@ -127,6 +127,17 @@ class Constraints:
     def at_least(self, name: str, expr: ca.MX, value=0.0) -> None:
         self.add(name, expr, value, np.inf)
 
+    def bound(self, name: str, row, col, lower=None, upper=None) -> None:
+        """Replace bounds of entries of group ``name`` (e.g. make a ``>= 0`` row an equality)."""
+        for group, _, lo, hi in self.groups:
+            if group == name:
+                if lower is not None:
+                    lo[row, col] = lower
+                if upper is not None:
+                    hi[row, col] = upper
+                return
+        raise KeyError(f"no constraint group {name!r}")
+
     def vector(self) -> ca.MX:
         return ca.vertcat(*[ca.vec(e) for _, e, _, _ in self.groups])
 

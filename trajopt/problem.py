@@ -105,6 +105,11 @@ class OllieProblem:
         default_factory=lambda: {
             "penalty_scale": ca.MX.sym("penalty_scale"),
             "friction_smoothing": ca.MX.sym("friction_smoothing"),
+            # 1 where friction follows the smooth law, 0 elsewhere
+            "smooth_friction": ca.MX.sym("smooth_friction"),
+            # 1: the wheel, step, foot-contact and hard-stop products are
+            # penalised (unscheduled contacts); 0: a schedule fixes them
+            "unscheduled_contacts": ca.MX.sym("unscheduled_contacts"),
         }
     )
 
@@ -218,10 +223,7 @@ def transcribe(
             gx, s.step_edge_x, h_before, h_after, ahead, behind, ground
         )
         C.equal("step_split", split)
-        if schedule is None:
-            prob.products["step"] = ca.vertcat(*step_products)
-        else:
-            _fix_step_sides(V, schedule, h_before, h_after)
+        prob.products["step"] = ca.vertcat(*step_products)
         gap = gy - ground
     else:
         gap = gy
@@ -233,32 +235,23 @@ def transcribe(
     mu = p.foot_friction
     C.equal("slip_split", slip_after - (slip_pos - slip_neg))
     C.at_least("friction_cone", contacts.friction_cone(mu, normal, fric_pos, fric_neg))
+    # the smooth Coulomb law of the scheduled stages that smooth friction:
+    # friction opposes slip, saturating at the cone; elsewhere a free row of
+    # zeros (its weight is 0), so that it cannot disturb the linear algebra
+    eps = prob.parameters["friction_smoothing"]
+    smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
+    C.add("smooth_friction", prob.parameters["smooth_friction"] * smooth, -np.inf, np.inf)
     ext_next = _next(q[[8, 10], :])
-    if schedule is None:
-        prob.products["wheel_ground"] = ca.vertcat(
-            *contacts.unilateral_contact(wheel_gap_next, wheel)
-        )
-        prob.products["foot_deck"] = ca.vertcat(
-            *contacts.unilateral_contact(_next(above), normal),
-            *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg),
-        )
-        prob.products["hard_stop"] = ca.vertcat(
-            *contacts.hard_stop(ext_next, 0.0, p.leg_extension_max, stop_out, stop_in)
-        )
-    else:
-        # smooth Coulomb law: friction opposes slip, saturating at the cone
-        if schedule.coulomb:
-            prob.products["foot_deck"] = ca.vertcat(
-                *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg)
-            )
-        else:
-            eps = prob.parameters["friction_smoothing"]
-            smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
-            C.equal("smooth_friction", smooth)
-        _scheduled_contact(V, C, "wheel", "wheel_contact", wheel_gap_next, schedule.wheels)
-        _scheduled_contact(V, C, "foot_normal", "foot_contact", _next(above), schedule.feet)
-        V.fix("stop_out", slice(None), slice(None), 0.0)
-        V.fix("stop_in", slice(None), slice(None), 0.0)
+    prob.products["wheel_ground"] = ca.vertcat(*contacts.unilateral_contact(wheel_gap_next, wheel))
+    prob.products["foot_contact"] = ca.vertcat(*contacts.unilateral_contact(_next(above), normal))
+    prob.products["foot_friction"] = ca.vertcat(
+        *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg)
+    )
+    prob.products["hard_stop"] = ca.vertcat(
+        *contacts.hard_stop(ext_next, 0.0, p.leg_extension_max, stop_out, stop_in)
+    )
+    if schedule is not None:
+        _apply_schedule(prob, schedule, h_before, h_after)
 
     # ---------------- boundary conditions ----------------
     _boundary_conditions(prob, q, dq, gap, along, above, start_speed, h_before)
@@ -274,21 +267,40 @@ def transcribe(
         part = ca.sum1(ca.sum2(expr))
         total_products += part
         gain = s.ground_penalty_gain if name in ("wheel_ground", "step") else 1.0
+        if name != "foot_friction":
+            gain = gain * prob.parameters["unscheduled_contacts"]
         weighted += gain * part
     prob.objective_parts["J_P"] = total_products
     prob.objective_parts["penalty"] = prob.parameters["penalty_scale"] * s.alpha * weighted
     return prob
 
 
-def _scheduled_contact(
-    V: DecisionVariables, C: Constraints, force: str, name: str, gap_next, active: np.ndarray
-) -> None:
-    """Closed gap where the schedule says contact; zero force elsewhere."""
-    entries = [gap_next[i, n] for i, n in zip(*np.nonzero(active))]
-    if entries:
-        C.equal(name, ca.vertcat(*entries))
-    for i in range(active.shape[0]):
-        V.fix(force, i, ~active[i], 0.0)
+def _apply_schedule(prob: OllieProblem, schedule: ContactSchedule, h_before, h_after) -> None:
+    """Impose a contact schedule through bounds alone.
+
+    The expressions stay those of the full problem, so one NLP (one set of
+    derivatives) serves every stage of a solve. Where the schedule says
+    contact, the gap at the next node is closed (its ``>= 0`` row becomes an
+    equality); elsewhere the force is fixed at zero. The last node is left to
+    the end conditions, which already close its gaps (closing them twice would
+    make the equality Jacobian rank-deficient). The hard stops carry no force;
+    with smooth friction the tanh law's row becomes an equality.
+    """
+    V, C, N = prob.variables, prob.constraints, prob.settings.nodes
+    for force, gaps, rows, active in (
+        ("wheel", "ground_gap", (0, 1), schedule.wheels),
+        ("foot_normal", "foot_gap", (0, 1), schedule.feet),
+    ):
+        for i, row in enumerate(rows):
+            nodes = np.nonzero(active[i, : N - 1])[0]
+            C.bound(gaps, row, nodes + 1, upper=0.0)
+            V.fix(force, i, ~active[i], 0.0)
+    V.fix("stop_out", slice(None), slice(None), 0.0)
+    V.fix("stop_in", slice(None), slice(None), 0.0)
+    if not schedule.coulomb:
+        C.bound("smooth_friction", slice(None), slice(None), lower=0.0, upper=0.0)
+    if prob.settings.has_step:
+        _fix_step_sides(V, schedule, h_before, h_after)
 
 
 def _fix_step_sides(V: DecisionVariables, schedule, h_before: float, h_after: float) -> None:

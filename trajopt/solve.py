@@ -1,9 +1,10 @@
 """Solve an ollie NLP with IPOPT (MUMPS): staged from a cold start.
 
-Stage 1 solves with a weak complementarity penalty (a relaxed problem whose
-solution is smooth and easy to reach from the sketch); stage 2 warm-starts
-from it with the full penalty ``alpha``. Both stages share one compiled
-solver: the penalty weight is an NLP parameter.
+A cold start first solves the mode-scheduled relaxation (contacts where the
+sketch has them; friction smoothed, then exact), then the unscheduled problem
+from there (see :data:`DEFAULT_STAGES`). Every stage solves the same NLP: a
+schedule changes only bounds, and the penalty weights and the friction
+smoothing are NLP parameters, so IPOPT's derivatives are generated once.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from ollie_env.model import SkaterParams
 
 from .guess import initial_guess
 from .problem import OllieProblem, transcribe
-from .schedule import schedule_from_guess
+from .schedule import ContactSchedule, schedule_from_guess
 from .settings import ProblemSettings
 
 COMPLEMENTARITY_TOL = 1e-6
@@ -122,6 +123,7 @@ class _Progress(ca.Callback):
         self.printer, self.every, self.abort_jp = printer, every, abort_jp
         self.iteration = 0
         self.aborted = False
+        self.peak_jp = 0.0  # the largest J_P seen (where it is watched)
         self.label = ""
         self.construct(name, {})
 
@@ -156,6 +158,7 @@ class _Progress(ca.Callback):
         if report or watch:
             d = dict(zip(ca.nlpsol_out(), arg))
             jp = float(self.jp(d["x"]))
+            self.peak_jp = max(self.peak_jp, jp)
             if watch and jp > self.abort_jp:
                 self.aborted, stop = True, 1
             if report or stop:
@@ -214,25 +217,66 @@ _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_h
 
 @dataclass
 class _Compiled:
-    """An NLP ready for IPOPT: symbolic parts (expanded to SX once) and bounds."""
+    """The NLP ready for IPOPT: symbolic parts expanded to SX once.
+
+    Every stage of a solve uses this one NLP; a stage's schedule changes only
+    the bounds (:class:`_Bounds`), so IPOPT's derivatives are generated once.
+    """
 
     prob: OllieProblem
     nlp: dict
+    jp: ca.Function
+    derivatives: dict[str, ca.Function] = field(default_factory=dict)
+    _call: dict | None = field(default=None, repr=False)
+    _last: ca.Function | None = field(default=None, repr=False)
+
+    def solver(self, opts: dict) -> ca.Function:
+        """An IPOPT solver with ``opts``; the first one's derivatives serve the rest.
+
+        The first solver differentiates the SX expressions. The later ones see
+        the NLP as one call of an SX function: nlpsol then has no expression
+        graph to sort again (0.4 s per solver for SO; now a few ms), and the
+        values are the same function's.
+        """
+        if self.derivatives:
+            solver = ca.nlpsol("ollie", "ipopt", self._wrapped(), {**opts, **self.derivatives})
+            # CasADi caches the functions a solver derives (nlp_grad) only while
+            # one holds them: keeping the last solver spares the next one 0.3 s
+            self._last = solver
+            return solver
+        solver = ca.nlpsol("ollie", "ipopt", self.nlp, opts)
+        self.derivatives = {
+            option: solver.get_function(name) for option, name in _DERIVATIVES.items()
+        }
+        return solver
+
+    def _wrapped(self) -> dict:
+        if self._call is None:
+            nlp = self.nlp
+            fun = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
+            x, p = ca.MX.sym("x", nlp["x"].shape[0]), ca.MX.sym("p", nlp["p"].shape[0])
+            f, g = fun(x, p)
+            self._call = {"x": x, "p": p, "f": f, "g": g}
+        return self._call
+
+    def parameters(self, **values: float) -> list[float]:
+        """The NLP's parameter vector from values by name."""
+        return [values[name] for name in self.prob.parameters]
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    """Variable and constraint bounds of one variant of the problem."""
+
     lbx: np.ndarray
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
-    jp: ca.Function
-    derivatives: dict[str, ca.Function] = field(default_factory=dict)
 
-    def solver(self, opts: dict) -> ca.Function:
-        """An IPOPT solver with ``opts``; the first one's derivatives serve the rest."""
-        solver = ca.nlpsol("ollie", "ipopt", self.nlp, {**opts, **self.derivatives})
-        if not self.derivatives:
-            self.derivatives = {
-                option: solver.get_function(name) for option, name in _DERIVATIVES.items()
-            }
-        return solver
+    @classmethod
+    def of(cls, prob: OllieProblem) -> _Bounds:
+        V, C = prob.variables, prob.constraints
+        return cls(V.lower(), V.upper(), C.lower(), C.upper())
 
 
 def _compile(prob: OllieProblem) -> _Compiled:
@@ -247,7 +291,20 @@ def _compile(prob: OllieProblem) -> _Compiled:
     fs, gs = expanded(xs, ps)
     nlp = {"x": xs, "f": fs, "g": gs, "p": ps}
     jp = ca.Function("J_P", [x], [parts["J_P"]])
-    return _Compiled(prob, nlp, V.lower(), V.upper(), C.lower(), C.upper(), jp)
+    return _Compiled(prob, nlp, jp)
+
+
+def _scheduled_bounds(full: OllieProblem, schedule: ContactSchedule) -> _Bounds:
+    """Bounds of the scheduled variant; it must share the full problem's layout."""
+    variant = transcribe(full.params, full.settings, schedule)
+    names = [g[0] for g in variant.constraints.groups]
+    if (
+        variant.variables.size != full.variables.size
+        or names != [g[0] for g in full.constraints.groups]
+        or variant.constraints.size != full.constraints.size
+    ):
+        raise RuntimeError("the scheduled problem must differ from the full one in bounds only")
+    return _Bounds.of(variant)
 
 
 def _resplit(prob: OllieProblem, x: np.ndarray) -> np.ndarray:
@@ -292,6 +349,8 @@ def solve(
     guess = guess if guess is not None else initial_guess(params, settings)
     schedule_guess = schedule_guess if schedule_guess is not None else guess
     full = _compile(transcribe(params, settings))
+    # the stages' variants by mode ("unscheduled", "smooth", "coulomb"): bounds only
+    bounds = {"unscheduled": _Bounds.of(full.prob)}
     x0 = full.prob.variables.pack(guess)
     timing: dict[str, float] = {"build": time.perf_counter() - start}
     if printer:
@@ -302,7 +361,6 @@ def solve(
     lam_x = lam_g = None
     stage_log = []
     iterations = 0
-    scheduled: dict[bool, _Compiled] = {}
     schedule = None  # read off schedule_guess once, for the first scheduled stage
     previous = None
     best: tuple[np.ndarray, dict, bool] | None = None  # (x, stats, unscheduled)
@@ -311,15 +369,13 @@ def solve(
         if stage.skip_if_solved and best is not None and best[2]:
             continue
         coulomb = stage.friction_smoothing == 0
-        if stage.scheduled:
-            if coulomb not in scheduled:
-                if schedule is None:
-                    schedule = schedule_from_guess(params, settings, schedule_guess)
-                variant = dataclasses.replace(schedule, coulomb=coulomb)
-                scheduled[coulomb] = _compile(transcribe(params, settings, variant))
-            compiled = scheduled[coulomb]
-        else:
-            compiled = full
+        mode = "unscheduled" if not stage.scheduled else ("coulomb" if coulomb else "smooth")
+        if mode not in bounds:
+            if schedule is None:
+                schedule = schedule_from_guess(params, settings, schedule_guess)
+            variant = dataclasses.replace(schedule, coulomb=coulomb)
+            bounds[mode] = _scheduled_bounds(full.prob, variant)
+        b = bounds[mode]
         opts = _ipopt_options(stage, warm=i > 0)
         kind = (
             "unscheduled"
@@ -336,27 +392,34 @@ def solve(
             callback = _Progress(
                 "progress",
                 x0.size,
-                compiled.lbg.size,
+                b.lbg.size,
                 0,
                 full.jp,
-                compiled.lbg,
-                compiled.ubg,
+                b.lbg,
+                b.ubg,
                 printer,
                 progress_every,
                 stage.abort_jp,
             )
             callback.label = label
             opts["iteration_callback"] = callback
-        solver = compiled.solver(opts)
+        solver = full.solver(opts)
         kwargs = {
-            "x0": np.clip(x0, compiled.lbx, compiled.ubx),
-            "lbx": compiled.lbx,
-            "ubx": compiled.ubx,
-            "lbg": compiled.lbg,
-            "ubg": compiled.ubg,
-            "p": [stage.penalty_scale, max(stage.friction_smoothing, 1e-3)],
+            "x0": np.clip(x0, b.lbx, b.ubx),
+            "lbx": b.lbx,
+            "ubx": b.ubx,
+            "lbg": b.lbg,
+            "ubg": b.ubg,
+            "p": full.parameters(
+                # smooth friction replaces the products of the foot's friction
+                penalty_scale=0.0 if mode == "smooth" else stage.penalty_scale,
+                friction_smoothing=max(stage.friction_smoothing, 1e-3),
+                smooth_friction=float(mode == "smooth"),
+                unscheduled_contacts=float(mode == "unscheduled"),
+            ),
         }
-        if lam_x is not None and compiled is previous:
+        # multipliers carry over between stages of one mode only
+        if lam_x is not None and mode == previous:
             kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
         t0 = time.perf_counter()
         sol = solver(**kwargs)
@@ -378,6 +441,7 @@ def solve(
                 "status": status,
                 "iterations": stats["iter_count"],
                 "J_P": jp,
+                "peak_J_P": callback.peak_jp if callback is not None else float("nan"),
                 "wall_time": time.perf_counter() - t0,
             }
         )
@@ -399,7 +463,7 @@ def solve(
         # another problem
         restart = best[0] if best is not None else scheduled_end
         if stage.scheduled or solved_here or restart is None:
-            x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], compiled
+            x0, lam_x, lam_g, previous = x_new, sol["lam_x"], sol["lam_g"], mode
         else:
             x0, lam_x, lam_g, previous = restart, None, None, None
     if best is not None:
@@ -413,8 +477,13 @@ def solve(
     parts = prob.objective_parts
     parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
     jf, jt, jp = (float(v) for v in parts_fun(x0))
-    gval = np.asarray(ca.Function("g", [full.nlp["x"]], [full.nlp["g"]])(x0)).ravel()
-    viol = np.maximum(full.lbg - gval, 0) + np.maximum(gval - full.ubg, 0)
+    g_fun = ca.Function("g", [full.nlp["x"], full.nlp["p"]], [full.nlp["g"]])
+    p_full = full.parameters(
+        penalty_scale=1.0, friction_smoothing=1e-3, smooth_friction=0.0, unscheduled_contacts=1.0
+    )
+    gval = np.asarray(g_fun(x0, p_full)).ravel()
+    lbg, ubg = bounds["unscheduled"].lbg, bounds["unscheduled"].ubg
+    viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
     products = ca.Function(
         "products", [x], [ca.vertcat(*[ca.vec(e) for e in prob.products.values()])]
     )
