@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import sys
@@ -55,7 +56,12 @@ def run_one(job: tuple[str, int | None, int]) -> dict:
         "attempts": max(entry["attempt"] for entry in result.stage_log),
         "contact_sequence": result.contact_sequence,
         "stages": [
-            {k: entry[k] for k in ("attempt", "stage", "status", "iterations", "J_P", "wall_time")}
+            {
+                **{k: entry[k] for k in ("attempt", "stage", "status", "iterations", "J_P")},
+                # the largest J_P of the stage where it is watched (unscheduled stages)
+                "peak_J_P": None if math.isnan(entry["peak_J_P"]) else entry["peak_J_P"],
+                "wall_time": entry["wall_time"],
+            }
             for entry in result.stage_log
         ],
     }

@@ -60,8 +60,12 @@ DEFAULT_STAGES = (
     Stage(True, 300, 1e-6, friction_smoothing=0.05),
     Stage(True, 300, 1e-6, friction_smoothing=0.01),
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
-    Stage(True, 2000, 1e-8, acceptable_tol=1e-3),
-    Stage(False, 1500, 1e-8, abort_jp=1.0),
+    # optimality to 1e-6, not IPOPT's default 1e-8: past 1e-6 the objective
+    # creeps (SO: 410 iterations instead of 150 for a 0.02 % lower objective)
+    Stage(True, 2000, 1e-6, acceptable_tol=1e-3),
+    # 500 iterations: in the 84-solve benchmark this stage converged within 287
+    # or not at all; past that it wandered at J_P ~ 1e-4 for its 1,500
+    Stage(False, 500, 1e-8, abort_jp=1.0),
     # abandoned once J_P passes 30: the four SO solves this stage rescued
     # peaked at J_P = 7.9, 0.3, 1e-4 and 7e-5; the default SO solve passed 1 by
     # iteration 59 and reached 347, and used to spend all 500 iterations
