@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import statistics
 import sys
@@ -59,7 +58,7 @@ def run_one(job: tuple[str, int | None, int]) -> dict:
             {
                 **{k: entry[k] for k in ("attempt", "stage", "status", "iterations", "J_P")},
                 # the largest J_P of the stage where it is watched (unscheduled stages)
-                "peak_J_P": None if math.isnan(entry["peak_J_P"]) else entry["peak_J_P"],
+                "peak_J_P": entry["peak_J_P"],
                 "wall_time": entry["wall_time"],
             }
             for entry in result.stage_log

@@ -139,7 +139,8 @@ def solution_reference(p: SkaterParams, s: ProblemSettings, result, **extra) -> 
         "stages": result.stage_log,
         "tail_impulse": result.extras.get("tail_impulse", 0.0),
         "contact_sequence": result.contact_sequence,
-        "ipopt": {"linear_solver": "mumps", "tol": 1e-8},
+        # each stage's tolerance and iteration limit are in its "stages" entry
+        "ipopt": {"linear_solver": "mumps"},
         **extra,
     }
     ref = reference_from_values(p, s, result.values, stats)

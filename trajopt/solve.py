@@ -445,7 +445,11 @@ def solve(
                 "status": status,
                 "iterations": stats["iter_count"],
                 "J_P": jp,
-                "peak_J_P": callback.peak_jp if callback is not None else float("nan"),
+                # the largest J_P the callback saw: at every iteration of a stage
+                # that can be abandoned, else at the printed ones (None: no callback)
+                "peak_J_P": callback.peak_jp if callback is not None else None,
+                "tol": stage.tol,
+                "max_iter": stage.max_iter,
                 "wall_time": time.perf_counter() - t0,
             }
         )
