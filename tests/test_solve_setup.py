@@ -21,7 +21,8 @@ def _toy() -> solve_module._Compiled:
     nlp = {"x": x, "p": p, "f": p * (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2,
            "g": x[0] ** 2 + x[1] ** 2}  # fmt: skip
     jp = ca.Function("J_P", [x], [x[0] * 0])
-    return solve_module._Compiled(None, nlp, jp)
+    function = ca.Function("nlp", [x, p], [nlp["f"], nlp["g"]])
+    return solve_module._Compiled(None, nlp, function, jp)
 
 
 def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
@@ -49,8 +50,7 @@ def test_a_schedule_changes_bounds_only(manoeuvre):
     """Every stage shares one NLP: the scheduled variants differ from the full problem in bounds."""
     params, settings = build_settings(manoeuvre, {})
     full = transcribe(params, settings)
-    nlp = solve_module._compile(full)
-    expressions = ca.Function("e", [nlp.nlp["x"], nlp.nlp["p"]], [nlp.nlp["f"], nlp.nlp["g"]])
+    expressions = solve_module._compile(full).function
     rng = np.random.default_rng(0)
     x, p = rng.uniform(0.1, 1.0, full.variables.size), [1.0, 0.05, 1.0, 1.0]
     schedule = schedule_from_guess(params, settings, initial_guess(params, settings))
@@ -58,8 +58,7 @@ def test_a_schedule_changes_bounds_only(manoeuvre):
         mode = dataclasses.replace(schedule, coulomb=coulomb)
         variant = transcribe(params, settings, mode)
         bounds = solve_module._scheduled_bounds(full, mode)
-        again = solve_module._compile(variant).nlp
-        same = ca.Function("e", [again["x"], again["p"]], [again["f"], again["g"]])
+        same = solve_module._compile(variant).function
         for a, b in zip(expressions(x, p), same(x, p)):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         # the schedule closes gaps (equality rows) and fixes the forces it switches off

@@ -127,7 +127,7 @@ class Constraints:
     def at_least(self, name: str, expr: ca.MX, value=0.0) -> None:
         self.add(name, expr, value, np.inf)
 
-    def bound(self, name: str, row, col, lower=None, upper=None) -> None:
+    def set_bounds(self, name: str, row, col, lower=None, upper=None) -> None:
         """Replace bounds of entries of group ``name`` (e.g. make a ``>= 0`` row an equality)."""
         for group, _, lo, hi in self.groups:
             if group == name:

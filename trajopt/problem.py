@@ -130,8 +130,9 @@ def transcribe(
 
     With a ``schedule`` (see :mod:`trajopt.schedule`) the contacts follow it
     instead of complementarity: the relaxed problem of a cold start's first
-    stage. Both variants share one variable layout, so either warm-starts the
-    other.
+    stage. A schedule changes bounds only: both variants share the variables,
+    the constraint rows and the expressions, so one compiled NLP serves both
+    and either warm-starts the other.
     """
     prob = OllieProblem(p, s)
     V, C = prob.variables, prob.constraints
@@ -287,18 +288,19 @@ def _apply_schedule(prob: OllieProblem, schedule: ContactSchedule, h_before, h_a
     with smooth friction the tanh law's row becomes an equality.
     """
     V, C, N = prob.variables, prob.constraints, prob.settings.nodes
-    for force, gaps, rows, active in (
-        ("wheel", "ground_gap", (0, 1), schedule.wheels),
-        ("foot_normal", "foot_gap", (0, 1), schedule.feet),
+    # rows 0 and 1 of both gap groups are the back and front wheel / foot
+    for force, gaps, active in (
+        ("wheel", "ground_gap", schedule.wheels),
+        ("foot_normal", "foot_gap", schedule.feet),
     ):
-        for i, row in enumerate(rows):
+        for i in range(2):
             nodes = np.nonzero(active[i, : N - 1])[0]
-            C.bound(gaps, row, nodes + 1, upper=0.0)
+            C.set_bounds(gaps, i, nodes + 1, upper=0.0)
             V.fix(force, i, ~active[i], 0.0)
     V.fix("stop_out", slice(None), slice(None), 0.0)
     V.fix("stop_in", slice(None), slice(None), 0.0)
     if not schedule.coulomb:
-        C.bound("smooth_friction", slice(None), slice(None), lower=0.0, upper=0.0)
+        C.set_bounds("smooth_friction", slice(None), slice(None), lower=0.0, upper=0.0)
     if prob.settings.has_step:
         _fix_step_sides(V, schedule, h_before, h_after)
 

@@ -214,7 +214,7 @@ def _ipopt_options(stage: Stage, warm: bool) -> dict:
 
 
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
-#: every solver it creates (about 3 s each for SO; a solve creates up to eight):
+#: every solver it creates (about 2.3 s for SO; a solve creates up to eight):
 #: nlpsol's option for each, and the name of the function a solver holds
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
@@ -229,6 +229,7 @@ class _Compiled:
 
     prob: OllieProblem
     nlp: dict
+    function: ca.Function  # (x, p) -> (f, g), the SX expressions of ``nlp``
     jp: ca.Function
     derivatives: dict[str, ca.Function] = field(default_factory=dict)
     _call: dict | None = field(default=None, repr=False)
@@ -256,15 +257,26 @@ class _Compiled:
 
     def _wrapped(self) -> dict:
         if self._call is None:
-            nlp = self.nlp
-            fun = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
-            x, p = ca.MX.sym("x", nlp["x"].shape[0]), ca.MX.sym("p", nlp["p"].shape[0])
-            f, g = fun(x, p)
+            x, p = (ca.MX.sym(k, self.nlp[k].shape[0]) for k in ("x", "p"))
+            f, g = self.function(x, p)
             self._call = {"x": x, "p": p, "f": f, "g": g}
         return self._call
 
-    def parameters(self, **values: float) -> list[float]:
-        """The NLP's parameter vector from values by name."""
+    def parameters(
+        self, mode: str, penalty_scale: float = 1.0, friction_smoothing: float = 0.0
+    ) -> list[float]:
+        """The NLP's parameter vector for a stage of ``mode``.
+
+        ``mode`` is "smooth" or "coulomb" (scheduled, with smooth or exact
+        friction) or "unscheduled". Smooth friction replaces the products of
+        the foot's friction, and a schedule fixes the other contacts.
+        """
+        values = {
+            "penalty_scale": 0.0 if mode == "smooth" else penalty_scale,
+            "friction_smoothing": max(friction_smoothing, 1e-3),
+            "smooth_friction": float(mode == "smooth"),
+            "unscheduled_contacts": float(mode == "unscheduled"),
+        }
         return [values[name] for name in self.prob.parameters]
 
 
@@ -295,7 +307,7 @@ def _compile(prob: OllieProblem) -> _Compiled:
     fs, gs = expanded(xs, ps)
     nlp = {"x": xs, "f": fs, "g": gs, "p": ps}
     jp = ca.Function("J_P", [x], [parts["J_P"]])
-    return _Compiled(prob, nlp, jp)
+    return _Compiled(prob, nlp, ca.Function("nlp", [xs, ps], [fs, gs]), jp)
 
 
 def _scheduled_bounds(full: OllieProblem, schedule: ContactSchedule) -> _Bounds:
@@ -414,13 +426,7 @@ def solve(
             "ubx": b.ubx,
             "lbg": b.lbg,
             "ubg": b.ubg,
-            "p": full.parameters(
-                # smooth friction replaces the products of the foot's friction
-                penalty_scale=0.0 if mode == "smooth" else stage.penalty_scale,
-                friction_smoothing=max(stage.friction_smoothing, 1e-3),
-                smooth_friction=float(mode == "smooth"),
-                unscheduled_contacts=float(mode == "unscheduled"),
-            ),
+            "p": full.parameters(mode, stage.penalty_scale, stage.friction_smoothing),
         }
         # multipliers carry over between stages of one mode only
         if lam_x is not None and mode == previous:
@@ -485,11 +491,7 @@ def solve(
     parts = prob.objective_parts
     parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
     jf, jt, jp = (float(v) for v in parts_fun(x0))
-    g_fun = ca.Function("g", [full.nlp["x"], full.nlp["p"]], [full.nlp["g"]])
-    p_full = full.parameters(
-        penalty_scale=1.0, friction_smoothing=1e-3, smooth_friction=0.0, unscheduled_contacts=1.0
-    )
-    gval = np.asarray(g_fun(x0, p_full)).ravel()
+    gval = np.asarray(full.function(x0, full.parameters("unscheduled"))[1]).ravel()
     lbg, ubg = bounds["unscheduled"].lbg, bounds["unscheduled"].ubg
     viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
     products = ca.Function(
