@@ -5,7 +5,7 @@ import pytest
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
-from trajopt.dynamics import eom_functions, forward_dynamics
+from trajopt.dynamics import eom_functions, euler_lagrange_residual, forward_dynamics
 
 P = SkaterParams()
 STAND = np.array([0.225, 0.09, 0.0, 0.2, 0.84, 0.05, 1.5, 0.1, 0.3, -0.1, 0.25])
@@ -23,6 +23,24 @@ def _rk4_flight(q, dq, dt, steps):
         k4 = f(x + dt * k3)
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return x[:NQ], x[NQ:]
+
+
+def test_body_by_body_residual_is_the_euler_lagrange_residual():
+    """The transcription's form equals the Lagrangian's own derivatives, forces included."""
+    rng = np.random.default_rng(7)
+    fast, reference = eom_functions(P)["residual"], euler_lagrange_residual(P)
+    for _ in range(5):
+        args = [rng.normal(scale=2.0, size=s.shape) for s in reference.sx_in()]
+        expected = np.asarray(reference(*args)).ravel()
+        got = np.asarray(fast(*args)).ravel()
+        assert np.abs(expected).max() > 10  # a real residual, not zeros
+        assert got == pytest.approx(expected, rel=1e-10, abs=1e-9)
+    # and the mass matrix is the Hessian of the kinetic energy in the velocities
+    q = rng.normal(size=NQ)
+    mass = np.asarray(eom_functions(P)["mass_matrix"](q))
+    energy = eom_functions(P)["energy"]
+    dq = rng.normal(size=NQ)
+    assert 0.5 * dq @ mass @ dq == pytest.approx(float(energy(q, dq)[0]), rel=1e-12)
 
 
 def test_energy_is_conserved_in_unforced_flight():

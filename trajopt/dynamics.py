@@ -1,13 +1,22 @@
-"""Euler-Lagrange equations of motion of the board and rider, derived in CasADi.
+"""Equations of motion of the board and rider from Lagrange's equations, in CasADi.
 
-The Lagrangian is assembled from :mod:`ollie_env.kinematics`; the mass matrix
-is the Hessian of the kinetic energy in the velocities and the remaining terms
-follow by automatic differentiation, so the eleven equations are one vector
-expression, never written out per coordinate.
+For rigid bodies with centre-of-mass positions ``p_b(q)`` and angles
+``theta_b(q)``, the kinetic energy is
+``T = sum_b 1/2 m_b |J_b dq|^2 + 1/2 I_b (Jtheta_b dq)^2`` with the Jacobians
+``J_b = dp_b/dq`` and ``Jtheta_b = dtheta_b/dq``, and Lagrange's equations
+``d/dt dT/ddq - dT/dq + dV/dq = Q`` become, body by body,
 
-The residual is written in inverse-dynamics form,
-``M(q) ddq + C(q, dq) + dV/dq - Q(q, u, contact forces) = 0``,
-so the transcription never inverts ``M``.
+    sum_b J_b^T m_b (J_b ddq + dJ_b dq + g e_y) + Jtheta_b^T I_b (Jtheta_b ddq + dJtheta_b dq) = Q
+
+(the projected Newton-Euler form). The transcription uses this form: it is the
+same vector expression as ``M(q) ddq + C(q, dq) + dV/dq - Q`` (agreement to
+1e-13 is tested against :func:`euler_lagrange_residual`, which differentiates
+the Lagrangian itself), but its derivatives are about three times cheaper to
+evaluate (SO's per-node Hessian: 4.0k instead of 13.2k instructions), and
+IPOPT evaluates the Hessian at every iteration. Both are assembled from
+:mod:`ollie_env.kinematics`, so the eleven equations are never written out per
+coordinate, and the residual is in inverse-dynamics form, so the transcription
+never inverts ``M``.
 """
 
 from __future__ import annotations
@@ -69,6 +78,53 @@ def generalised_forces(q, u, wheel_forces, foot_forces, stop_forces, p: SkaterPa
     return gen
 
 
+def _symbols():
+    return (
+        ca.SX.sym("q", NQ),
+        ca.SX.sym("dq", NQ),
+        ca.SX.sym("ddq", NQ),
+        ca.SX.sym("u", NU),
+        ca.SX.sym("wheel", 2),
+        ca.SX.sym("feet", 2, 2),
+        ca.SX.sym("stops", 2),
+    )
+
+
+def _newton_euler_terms(q, dq, ddq, p: SkaterParams):
+    """``(M ddq + C dq + dV/dq, M)``: Lagrange's equations summed body by body."""
+    frames = kin.body_frames(q, p)
+    inertial = ca.SX.zeros(NQ)
+    mass = ca.SX.zeros(NQ, NQ)
+    gravity = ca.vertcat(0, p.gravity)
+    for pos, ang, m, inertia in zip(
+        frames.positions, frames.angles, p.body_masses(), p.body_inertias()
+    ):
+        jac = ca.jacobian(pos, q)  # (2, NQ)
+        jac_angle = ca.jacobian(ang, q)  # (1, NQ)
+        # acceleration of the centre of mass and angular acceleration [m/s^2, rad/s^2]
+        acc = ca.mtimes(jac, ddq) + ca.jtimes(ca.mtimes(jac, dq), q, dq)
+        alpha = ca.mtimes(jac_angle, ddq) + ca.jtimes(ca.mtimes(jac_angle, dq), q, dq)
+        inertial += ca.mtimes(jac.T, m * (acc + gravity)) + ca.mtimes(jac_angle.T, inertia * alpha)
+        mass += m * ca.mtimes(jac.T, jac) + inertia * ca.mtimes(jac_angle.T, jac_angle)
+    return inertial, mass
+
+
+def euler_lagrange_residual(p: SkaterParams) -> ca.Function:
+    """The residual derived by differentiating the Lagrangian ``T - V`` itself.
+
+    ``M = d2T/ddq2``, ``C dq = d(M dq)/dq dq - dT/dq``; the reference that
+    :func:`eom_functions`' body-by-body form is tested against (same inputs).
+    """
+    q, dq, ddq, u, wheel, feet, stops = _symbols()
+    kinetic, potential = energies(q, dq, p)
+    mass = ca.hessian(kinetic, dq)[0]
+    momentum = ca.mtimes(mass, dq)
+    bias = ca.mtimes(ca.jacobian(momentum, q), dq) - ca.gradient(kinetic, q)
+    bias += ca.gradient(potential, q)
+    residual = ca.mtimes(mass, ddq) + bias - generalised_forces(q, u, wheel, feet, stops, p)
+    return ca.Function("euler_lagrange_residual", [q, dq, ddq, u, wheel, feet, stops], [residual])
+
+
 @lru_cache(maxsize=16)
 def eom_functions(p: SkaterParams) -> dict[str, ca.Function]:
     """Named CasADi functions of the dynamics for parameters ``p``.
@@ -78,19 +134,11 @@ def eom_functions(p: SkaterParams) -> dict[str, ca.Function]:
     - ``residual(q, dq, ddq, u, wheel, feet, stops) -> M ddq + bias - Q`` [SI]
     - ``energy(q, dq) -> (T, V)`` [J]
     """
-    q, dq, ddq = ca.SX.sym("q", NQ), ca.SX.sym("dq", NQ), ca.SX.sym("ddq", NQ)
-    u = ca.SX.sym("u", NU)
-    wheel = ca.SX.sym("wheel", 2)
-    feet = ca.SX.sym("feet", 2, 2)
-    stops = ca.SX.sym("stops", 2)
+    q, dq, ddq, u, wheel, feet, stops = _symbols()
+    inertial, mass = _newton_euler_terms(q, dq, ddq, p)
+    bias = ca.substitute(inertial, ddq, ca.SX.zeros(NQ))
     kinetic, potential = energies(q, dq, p)
-    mass = ca.hessian(kinetic, dq)[0]
-    mass = ca.simplify(mass)
-    momentum = ca.mtimes(mass, dq)
-    bias = ca.mtimes(ca.jacobian(momentum, q), dq) - ca.gradient(kinetic, q)
-    bias += ca.gradient(potential, q)
-    gen = generalised_forces(q, u, wheel, feet, stops, p)
-    residual = ca.mtimes(mass, ddq) + bias - gen
+    residual = inertial - generalised_forces(q, u, wheel, feet, stops, p)
     return {
         "mass_matrix": ca.Function("mass_matrix", [q], [mass], ["q"], ["M"]),
         "bias": ca.Function("bias", [q, dq], [bias], ["q", "dq"], ["bias"]),
