@@ -14,7 +14,7 @@ def sketch_reference(manoeuvre: str = "SO"):
     """The kinematic sketch exported as a reference (valid format, not a solution)."""
     p, s = build_settings(manoeuvre, {})
     prob = transcribe(p, s)
-    values = prob.variables.unpack(prob.variables.pack(initial_guess(p, s)))
+    values = prob.with_derived(prob.variables.unpack(prob.variables.pack(initial_guess(p, s))))
     return reference_from_values(p, s, values, {"status": "sketch"})
 
 

@@ -30,7 +30,11 @@ def ground_under(s: ProblemSettings, x: np.ndarray, solved: np.ndarray | None) -
 def reference_from_values(
     p: SkaterParams, s: ProblemSettings, values: dict[str, np.ndarray], stats: dict
 ) -> ReferenceMotion:
-    """Build the reference arrays from the NLP's variable blocks (BW-scaled forces)."""
+    """Build the reference arrays from the NLP's variable blocks (BW-scaled forces).
+
+    ``values`` also holds the derived accelerations "acc" (NQ, N) [g]; see
+    :meth:`trajopt.problem.OllieProblem.with_derived`.
+    """
     bw = p.body_weight
     q, dq = values["q"].T, values["dq"].T
     ddq = values["acc"].T * p.gravity

@@ -171,13 +171,15 @@ def initial_guess(
     guess = {
         "q": q.T,
         "dq": dq.T,
-        "acc": acc.T,
+        "acc": acc.T,  # the pop node's is a variable; the rest follow from dq
         "h": h[None, :],
         "u": np.tile(np.array([0.0, 0.0, 0.4, 0.0, 0.4])[:, None], (1, N)),
         "wheel": np.vstack([wheel, wheel]),
         "foot_normal": np.full((2, N), 0.5),
         "start_speed": np.array([[dq[0, 0]]]),
     }
+    if s.pop_node is not None:
+        guess["acc_pop"] = acc.T[:, [s.pop_node]]
     if s.has_step:
         gx = board[:, 0][None, :] + np.array([[-0.225], [0.225], [-0.4], [0.4]])
         rel = gx - s.step_edge_x

@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from .schedule import ContactSchedule
 
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
+ACC_MAX_G = 200.0  # bound on the pop node's acceleration variable [g]
 
 
 def eom_row_scale(p: SkaterParams) -> np.ndarray:
@@ -84,6 +85,20 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
     return NodeFunctions(eom, geometry, tail_velocity, tail_jacobian)
 
 
+def node_accelerations(dq, dt, gravity: float, pop_node: int | None, acc_pop=None):
+    """Generalised acceleration of every node [g], (NQ, N).
+
+    Semi-implicit Euler's velocity step ``(dq[n+1] - dq[n]) / dt[n]``, except at
+    the tail-pop node, whose next velocity is the impact map's: there the
+    acceleration before the impact is its own variable ``acc_pop`` (NQ, 1).
+    The last node's is zero: the rider ends still, the contacts carrying the
+    weight. Symbolic (MX) or numeric (arrays) alike; ``dt`` is (1, N-1) [s].
+    """
+    steps = (dq[:, 1:] - dq[:, :-1]) / (ca.repmat(dt, NQ, 1) * gravity)
+    columns = [acc_pop if n == pop_node else steps[:, n] for n in range(steps.shape[1])]
+    return ca.horzcat(*columns, ca.DM.zeros(NQ, 1))
+
+
 def _next(x):
     """Columns shifted by one node; the last node pairs with itself."""
     return ca.horzcat(x[:, 1:], x[:, -1])
@@ -100,6 +115,8 @@ class OllieProblem:
     products: dict[str, ca.MX] = field(default_factory=dict)
     objective_parts: dict[str, ca.MX] = field(default_factory=dict)
     extra_outputs: dict[str, ca.MX] = field(default_factory=dict)
+    #: per-node quantities that are expressions, not variables: "acc" (NQ, N) [g]
+    derived: dict[str, ca.MX] = field(default_factory=dict)
     #: NLP parameters (changed between stages without rebuilding the solver)
     parameters: dict[str, ca.MX] = field(
         default_factory=lambda: {
@@ -116,6 +133,16 @@ class OllieProblem:
     @property
     def bw(self) -> float:
         return self.params.body_weight
+
+    def with_derived(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``values`` (variable blocks by name) with the :attr:`derived` quantities added."""
+        x = self.variables.vector()
+        names = list(self.derived)
+        outputs = ca.Function("derived", [x], [self.derived[n] for n in names])(
+            self.variables.pack(values)
+        )
+        outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
+        return {**values, **{n: np.asarray(v) for n, v in zip(names, outputs)}}
 
 
 def ground_heights(s: ProblemSettings) -> tuple[float, float]:
@@ -162,7 +189,10 @@ def transcribe(
     v_hi = np.array([s.speed_max if i in LINEAR_DOFS else s.spin_max for i in range(NQ)])
     q = V.add("q", NQ, N, q_lo[:, None], q_hi[:, None])
     dq = V.add("dq", NQ, N, -v_hi[:, None], v_hi[:, None])
-    acc = V.add("acc", NQ, N, -200, 200)  # [g]
+    k = s.pop_node
+    # the velocity step's acceleration is (dq[n+1] - dq[n]) / dt[n]; only the
+    # pop node, whose next velocity comes from the impact map, has its own
+    acc_pop = V.add("acc_pop", NQ, 1, -ACC_MAX_G, ACC_MAX_G) if k is not None else None
     h = V.add("h", 1, N - 1, s.step_factor_min, s.step_factor_max, 1.0)
     u_hi = np.array([p.leg_force_max_bw if f else p.torque_max_bwm for f in U_IS_FORCE])
     u = V.add("u", NU, N, -u_hi[:, None], u_hi[:, None])
@@ -182,19 +212,14 @@ def transcribe(
     # ---------------- dynamics ----------------
     eom = fn.eom.map(N)
     tangential = fric_pos - fric_neg
-    C.equal("eom", eom(q, dq, acc, u, wheel, tangential, normal, stop_out - stop_in))
     g = p.gravity
-    dt_rep = ca.repmat(dt, NQ, 1)
-    vel_res = dq[:, 1:] - dq[:, :-1] - dt_rep * acc[:, :-1] * g
-    pos_res = q[:, 1:] - q[:, :-1] - dt_rep * dq[:, 1:]
+    acc = node_accelerations(dq, dt, g, k, acc_pop)
+    prob.derived["acc"] = acc
+    C.equal("eom", eom(q, dq, acc, u, wheel, tangential, normal, stop_out - stop_in))
+    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
     C.equal("integrate_q", pos_res)
-    k = s.pop_node
-    if k is None:
-        C.equal("integrate_dq", vel_res)
-    else:
-        keep = list(range(k)) + list(range(k + 1, N - 1))
-        C.equal("integrate_dq", vel_res[:, keep])
-        before = dq[:, k] + dt[0, k] * acc[:, k] * g
+    if k is not None:
+        before = dq[:, k] + dt[0, k] * acc_pop * g
         if s.impact == "consistent":
             jac = fn.tail_jacobian(q[:, k])
             board_mass = ca.diag(ca.DM([p.deck_mass, p.deck_mass, p.deck_inertia]))
@@ -357,7 +382,6 @@ def _boundary_conditions(
     for i in range(NQ):
         if i not in moving:
             V.fix("dq", i, last, 0.0)
-    V.fix("acc", slice(None), last, 0.0)  # still: the contacts carry the weight
     if s.rolling:
         C.equal("end_common_speed", dq[0, last] - dq[3, last])
     else:

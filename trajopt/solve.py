@@ -487,7 +487,7 @@ def solve(
     prob = full.prob
     V, C = prob.variables, prob.constraints
     x = V.vector()  # the symbolic (MX) variables the problem's expressions use
-    values = V.unpack(x0)
+    values = prob.with_derived(V.unpack(x0))
     parts = prob.objective_parts
     parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
     jf, jt, jp = (float(v) for v in parts_fun(x0))

@@ -48,6 +48,8 @@ def guess_from_reference(
         "slip_neg": np.maximum(-slip, 0).T,
         "start_speed": np.array([[dq[0, 0]]]),
     }
+    if s.pop_node is not None:
+        guess["acc_pop"] = guess["acc"][:, [s.pop_node]]
     if "joint_stop_force" in ref.arrays:
         stops = ref.interpolate(times, "joint_stop_force") / bw
         guess["stop_out"] = np.maximum(stops, 0).T
