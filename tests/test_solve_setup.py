@@ -135,3 +135,26 @@ def test_a_failed_unscheduled_stage_with_nothing_solved_restarts_from_the_schedu
     first_iterate = next(line for line in lines if "stage 3" in line and "iter     0" in line)
     jp_start = float(first_iterate.split("J_P")[1].split()[0])
     assert jp_start == pytest.approx(log[0]["J_P"], rel=1e-2)
+
+
+def test_accelerations_are_the_velocity_steps_but_at_the_pop_node():
+    """Only the pop node has an acceleration variable; the rest follow from dq and h."""
+    p, s = build_settings("SO", {})
+    prob = transcribe(p, s)
+    assert "acc_pop" in prob.variables and "acc" not in prob.variables
+    rng = np.random.default_rng(3)
+    values = prob.variables.unpack(prob.variables.pack(initial_guess(p, s)))
+    values["dq"] = rng.normal(size=values["dq"].shape)
+    values["h"] = rng.uniform(0.8, 1.2, size=values["h"].shape)
+    values["acc_pop"] = rng.normal(size=values["acc_pop"].shape)
+    values = prob.variables.unpack(prob.variables.pack(values))  # within the bounds
+    acc = prob.with_derived(values)["acc"]
+    dt = s.master_step * values["h"][0]
+    k = s.pop_node
+    expected = np.diff(values["dq"], axis=1) / dt / p.gravity
+    others = [n for n in range(s.nodes - 1) if n != k]
+    assert acc.shape == (11, s.nodes)
+    assert acc[:, others] == pytest.approx(expected[:, others], rel=1e-12)
+    assert acc[:, k] == pytest.approx(values["acc_pop"][:, 0])
+    assert not np.allclose(acc[:, k], expected[:, k])  # the impact map owns that step
+    assert np.all(acc[:, -1] == 0.0)  # the static last node

@@ -2,8 +2,9 @@
 
 Decision variables live on N nodes; the dynamics are enforced with
 semi-implicit Euler (paper eqs. 2-3) and per-node step factors ``h_n``. Forces
-are decision variables in body weights (BW), accelerations in g, so the NLP
-sees numbers of order one. Contacts come from :mod:`trajopt.contacts`; the
+are decision variables in body weights (BW) and accelerations (expressions of
+the velocities, see :func:`node_accelerations`) in g, so the NLP sees numbers
+of order one. Contacts come from :mod:`trajopt.contacts`; the
 manoeuvre's boundary conditions from :class:`trajopt.settings.ProblemSettings`.
 """
 
