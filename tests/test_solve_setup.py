@@ -158,3 +158,21 @@ def test_accelerations_are_the_velocity_steps_but_at_the_pop_node():
     assert acc[:, k] == pytest.approx(values["acc_pop"][:, 0])
     assert not np.allclose(acc[:, k], expected[:, k])  # the impact map owns that step
     assert np.all(acc[:, -1] == 0.0)  # the static last node
+
+
+def test_a_warm_start_puts_the_references_pop_and_peak_on_this_problems_nodes():
+    from ollie_env.reference import ReferenceMotion
+    from trajopt.warm_start import guess_from_reference
+
+    ref = ReferenceMotion.load("ollie_env/references/so.npz")
+    p, s = build_settings("SO", {"nodes": 80})
+    guess = guess_from_reference(ref, p, s)
+    k_ref, peak_ref = ref.meta["settings"]["pop_node"], ref.meta["settings"]["peak_node"]
+    # the board's pose at this problem's pop and peak nodes is the reference's there
+    for mine, theirs in ((s.pop_node, k_ref), (s.peak_node, peak_ref)):
+        assert guess["q"][:3, mine] == pytest.approx(ref["q"][theirs, :3], abs=1e-9)
+    assert guess["q"][:, -1] == pytest.approx(ref["q"][-1])
+    h = guess["h"][0]
+    assert np.all((h >= s.step_factor_min) & (h <= s.step_factor_max))
+    # before the pop the node counts agree: the reference's own step factors
+    assert h[: s.pop_node] == pytest.approx(np.diff(ref["t"][: k_ref + 1]) / s.master_step)

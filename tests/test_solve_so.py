@@ -41,13 +41,11 @@ def test_warm_start_on_more_nodes(solved_so, tmp_path):
     if code != 0:
         pytest.skip("no SO solution to warm-start from")
     target = tmp_path / "so70.npz"
-    assert main(
+    code = main(
         ["solve", "SO", "--nodes", "70", "--warm-start", str(out), "--out", str(target), "--quiet"]
-    ) in (0, 1)
-    # whatever the outcome, a failure never leaves a reference behind
-    if target.exists():
-        ref = ReferenceMotion.load(target)
-        assert ref.nodes == 70 and audit(ref).passed
-    else:
-        assert target.with_suffix(".failed.npz").exists()
+    )
+    assert code == 0, "the 70-node problem did not solve from the 60-node solution"
+    ref = ReferenceMotion.load(target)
+    assert ref.nodes == 70 and audit(ref).passed
+    assert ref.meta["solver"]["solved"] and all(ref.meta["solver"]["facts"].values())
     assert np.isfinite(ReferenceMotion.load(out)["q"]).all()

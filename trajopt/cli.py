@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .export import solution_reference
-    from .solve import WARM_STAGES, solve, solve_cold
+    from .solve import solve, solve_cold
     from .warm_start import guess_from_reference
 
     if args.out.suffix != ".npz":
@@ -117,7 +117,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     printer = None if args.quiet else print
     if args.warm_start:
         guess = guess_from_reference(ReferenceMotion.load(args.warm_start), params, settings)
-        result = solve(params, settings, guess=guess, stages=WARM_STAGES, printer=printer)
+        # the staged scheme, its contact schedule read off the earlier solution
+        result = solve(params, settings, guess=guess, printer=printer)
     else:
         result = solve_cold(params, settings, seed=args.seed, printer=printer)
     ref = solution_reference(

@@ -71,11 +71,6 @@ DEFAULT_STAGES = (
     # iteration 59 and reached 347, and used to spend all 500 iterations
     Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True, abort_jp=30.0),
 )
-#: From an earlier solution: straight to the unscheduled problem.
-WARM_STAGES = (
-    Stage(False, 2000, 1e-8),
-    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True),
-)
 
 
 @dataclass
@@ -358,8 +353,10 @@ def solve(
 
     With the default stages, a cold start first solves the mode-scheduled
     relaxation (contacts read off the guess), then the unscheduled problem
-    from there. A warm start (a guess from an earlier solution) may pass
-    ``stages=(Stage(False, ...),)`` to skip the relaxation.
+    from there. A warm start (a guess resampled from an earlier solution, see
+    :mod:`trajopt.warm_start`) takes the same stages, its schedule read off
+    that solution: straight to the unscheduled problem, IPOPT did not converge
+    in 2,500 iterations even from SO's own 60-node reference.
     """
     start = time.perf_counter()
     guess = guess if guess is not None else initial_guess(params, settings)

@@ -16,18 +16,21 @@ def guess_from_reference(
 ) -> dict[str, np.ndarray]:
     """Resample a reference onto this problem's nodes as NLP variable blocks.
 
-    Node times are spread evenly over the reference's duration, so a 60-node
-    solution seeds an 80-node problem (step factors scale to match, within
-    their bounds).
+    The reference's phase nodes (tail pop, flight peak) land on this problem's:
+    node ``n`` takes the reference's state at a time found by piecewise-linear
+    interpolation of the node index between the phase nodes, so a 60-node
+    solution seeds an 80-node problem whose pop is still scheduled where the
+    reference pops. The step factors follow that time map within their bounds;
+    where a bound clips them, the velocities are rescaled by the same factor
+    (the motion runs faster or slower there, not out of step with its nodes).
     """
     bw = p.body_weight
-    duration = float(ref["t"][-1])
-    h = duration / (s.nodes - 1) / s.master_step
-    h = float(np.clip(h, s.step_factor_min, s.step_factor_max))
-    times = np.linspace(0.0, min(duration, h * s.master_step * (s.nodes - 1)), s.nodes)
+    times, h = _phase_aligned_times(ref, s)
+    rate = np.ones(s.nodes)  # reference seconds per problem second, per node
+    rate[1:] = np.diff(times) / (h * s.master_step)
     q = ref.interpolate(times, "q")
-    dq = ref.interpolate(times, "dq")
-    ddq = ref.interpolate(times, "ddq")
+    dq = ref.interpolate(times, "dq") * rate[:, None]
+    ddq = ref.interpolate(times, "ddq") * rate[:, None] ** 2
     u = ref.interpolate(times, "u") / bw
     force = ref.interpolate(times, "contact_force")
     feet = [ref.contact("back_foot"), ref.contact("front_foot")]
@@ -38,7 +41,7 @@ def guess_from_reference(
         "q": q.T,
         "dq": dq.T,
         "acc": ddq.T / p.gravity,
-        "h": np.full((1, s.nodes - 1), h),
+        "h": h[None, :],
         "u": u.T,
         "wheel": np.maximum(wheels, 0).T,
         "foot_normal": np.maximum(f_n, 0).T,
@@ -55,3 +58,30 @@ def guess_from_reference(
         guess["stop_out"] = np.maximum(stops, 0).T
         guess["stop_in"] = np.maximum(-stops, 0).T
     return guess
+
+
+def _phase_aligned_times(ref: ReferenceMotion, s: ProblemSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Reference times [s] for this problem's nodes, and the step factors (N-1,).
+
+    Knots: first node, pop node, peak node, last node (those both problems
+    have, in order); between them the node index maps linearly.
+    """
+    t_ref = np.asarray(ref["t"], dtype=float)
+    n_ref = t_ref.size
+    theirs, ours = [0.0], [0.0]
+    for key in ("pop_node", "peak_node"):
+        k_ref, k_new = ref.meta.get("settings", {}).get(key), getattr(s, key)
+        if (
+            k_ref is not None
+            and k_new is not None
+            and theirs[-1] < k_ref < n_ref - 1
+            and ours[-1] < k_new < s.nodes - 1
+        ):
+            theirs.append(float(k_ref))
+            ours.append(float(k_new))
+    theirs.append(n_ref - 1.0)
+    ours.append(s.nodes - 1.0)
+    index = np.interp(np.arange(s.nodes), ours, theirs)
+    times = np.interp(index, np.arange(n_ref), t_ref)
+    h = np.clip(np.diff(times) / s.master_step, s.step_factor_min, s.step_factor_max)
+    return times, h
