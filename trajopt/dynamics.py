@@ -9,9 +9,9 @@ For rigid bodies with centre-of-mass positions ``p_b(q)`` and angles
     sum_b J_b^T m_b (J_b ddq + dJ_b dq + g e_y) + Jtheta_b^T I_b (Jtheta_b ddq + dJtheta_b dq) = Q
 
 (the projected Newton-Euler form). The transcription uses this form: it is the
-same vector expression as ``M(q) ddq + C(q, dq) + dV/dq - Q`` (agreement to
-1e-13 is tested against :func:`euler_lagrange_residual`, which differentiates
-the Lagrangian itself), but its derivatives are about three times cheaper to
+same vector expression as ``M(q) ddq + C(q, dq) + dV/dq - Q`` (a test checks
+it against :func:`euler_lagrange_residual`, which differentiates the
+Lagrangian itself), but its derivatives are about three times cheaper to
 evaluate (SO's per-node Hessian: 4.0k instead of 13.2k instructions), and
 IPOPT evaluates the Hessian at every iteration. Both are assembled from
 :mod:`ollie_env.kinematics`, so the eleven equations are never written out per

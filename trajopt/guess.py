@@ -163,15 +163,12 @@ def initial_guess(
     dq[0] = 0.0
     if s.rolling:
         dq[0, [0, 3]] = dq[1, 0]
-    acc = np.zeros_like(q)
-    acc[:-1] = np.diff(dq, axis=0) / dt[:, None] / p.gravity
     on_ground = np.abs(board[:, 1] - board[:, 1].min()) < 0.02
     weight_ratio = p.total_mass / p.rider_mass
     wheel = np.where(on_ground, 0.5 * weight_ratio, 0.0)
     guess = {
         "q": q.T,
         "dq": dq.T,
-        "acc": acc.T,  # the pop node's is a variable; the rest follow from dq
         "h": h[None, :],
         "u": np.tile(np.array([0.0, 0.0, 0.4, 0.0, 0.4])[:, None], (1, N)),
         "wheel": np.vstack([wheel, wheel]),
@@ -179,7 +176,9 @@ def initial_guess(
         "start_speed": np.array([[dq[0, 0]]]),
     }
     if s.pop_node is not None:
-        guess["acc_pop"] = acc.T[:, [s.pop_node]]
+        # the only acceleration the NLP takes; the others follow from dq
+        k = s.pop_node
+        guess["acc_pop"] = ((dq[k + 1] - dq[k]) / dt[k] / p.gravity)[:, None]
     if s.has_step:
         gx = board[:, 0][None, :] + np.array([[-0.225], [0.225], [-0.4], [0.4]])
         rel = gx - s.step_edge_x

@@ -93,7 +93,7 @@ def node_accelerations(dq, dt, gravity: float, pop_node: int | None, acc_pop=Non
     the tail-pop node, whose next velocity is the impact map's: there the
     acceleration before the impact is its own variable ``acc_pop`` (NQ, 1).
     The last node's is zero: the rider ends still, the contacts carrying the
-    weight. Symbolic (MX) or numeric (arrays) alike; ``dt`` is (1, N-1) [s].
+    weight. ``dt`` is (1, N-1) [s]; numbers: :meth:`OllieProblem.with_derived`.
     """
     steps = (dq[:, 1:] - dq[:, :-1]) / (ca.repmat(dt, NQ, 1) * gravity)
     columns = [acc_pop if n == pop_node else steps[:, n] for n in range(steps.shape[1])]
@@ -137,13 +137,9 @@ class OllieProblem:
 
     def with_derived(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``values`` (variable blocks by name) with the :attr:`derived` quantities added."""
-        x = self.variables.vector()
-        names = list(self.derived)
-        outputs = ca.Function("derived", [x], [self.derived[n] for n in names])(
-            self.variables.pack(values)
-        )
-        outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
-        return {**values, **{n: np.asarray(v) for n, v in zip(names, outputs)}}
+        derived = ca.Function("derived", [self.variables.vector()], list(self.derived.values()))
+        outputs = derived.call([self.variables.pack(values)])
+        return {**values, **{n: np.asarray(v) for n, v in zip(self.derived, outputs)}}
 
 
 def ground_heights(s: ProblemSettings) -> tuple[float, float]:

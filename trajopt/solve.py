@@ -209,7 +209,7 @@ def _ipopt_options(stage: Stage, warm: bool) -> dict:
 
 
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
-#: every solver it creates (about 2.3 s for SO; a solve creates up to eight):
+#: every solver it creates (about 0.9 s for SO; a solve creates up to eight):
 #: nlpsol's option for each, and the name of the function a solver holds
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
@@ -355,8 +355,8 @@ def solve(
     relaxation (contacts read off the guess), then the unscheduled problem
     from there. A warm start (a guess resampled from an earlier solution, see
     :mod:`trajopt.warm_start`) takes the same stages, its schedule read off
-    that solution: straight to the unscheduled problem, IPOPT did not converge
-    in 2,500 iterations even from SO's own 60-node reference.
+    that solution (the unscheduled problem alone did not converge in 2,500
+    iterations even from SO's own 60-node reference).
     """
     start = time.perf_counter()
     guess = guess if guess is not None else initial_guess(params, settings)

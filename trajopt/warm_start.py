@@ -30,7 +30,6 @@ def guess_from_reference(
     rate[1:] = np.diff(times) / (h * s.master_step)
     q = ref.interpolate(times, "q")
     dq = ref.interpolate(times, "dq") * rate[:, None]
-    ddq = ref.interpolate(times, "ddq") * rate[:, None] ** 2
     u = ref.interpolate(times, "u") / bw
     force = ref.interpolate(times, "contact_force")
     feet = [ref.contact("back_foot"), ref.contact("front_foot")]
@@ -40,7 +39,6 @@ def guess_from_reference(
     guess = {
         "q": q.T,
         "dq": dq.T,
-        "acc": ddq.T / p.gravity,
         "h": h[None, :],
         "u": u.T,
         "wheel": np.maximum(wheels, 0).T,
@@ -52,7 +50,9 @@ def guess_from_reference(
         "start_speed": np.array([[dq[0, 0]]]),
     }
     if s.pop_node is not None:
-        guess["acc_pop"] = guess["acc"][:, [s.pop_node]]
+        k = s.pop_node
+        ddq = ref.interpolate(times[k : k + 1], "ddq") * rate[k] ** 2
+        guess["acc_pop"] = ddq.T / p.gravity
     if "joint_stop_force" in ref.arrays:
         stops = ref.interpolate(times, "joint_stop_force") / bw
         guess["stop_out"] = np.maximum(stops, 0).T
