@@ -53,6 +53,15 @@ SCHEMA: dict[str, tuple[str, ...]] = {
     "impact_nodes": ("K",),
     "meta": (),
 }
+#: Optional arrays: checked like :data:`SCHEMA` where present (the impact
+#: arrays, with ``2`` for before/after the impact).
+OPTIONAL_SCHEMA: dict[str, tuple[str | int, ...]] = {
+    "joint_stop_force": ("N", 2),
+    "impact_impulse": ("K", "C", 2),
+    "impact_dq": ("K", 2, "Q"),
+    "impact_body_vel": ("K", 2, "B", 2),
+    "impact_body_omega": ("K", 2, "B"),
+}
 STRING_ARRAYS = ("q_names", "u_names", "body_names", "contact_names", "contact_surface", "meta")
 SURFACES = ("ground", "deck")
 
@@ -163,7 +172,8 @@ def validate(arrays: dict[str, np.ndarray], meta: dict[str, Any], source: str = 
             f"version {FORMAT_VERSION}"
         )
     sizes: dict[str, int] = {}
-    for name, dims in SCHEMA.items():
+    optional = {name: dims for name, dims in OPTIONAL_SCHEMA.items() if name in arrays}
+    for name, dims in {**SCHEMA, **optional}.items():
         if name == "meta":
             continue
         if name not in arrays:

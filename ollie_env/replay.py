@@ -126,3 +126,27 @@ def replay_touching(run: Replay) -> dict[str, np.ndarray]:
         "back_foot": run.foot_gap[:, 0] < CONTACT_TOL,
         "front_foot": run.foot_gap[:, 1] < CONTACT_TOL,
     }
+
+
+def one_step_defects(ref: ReferenceMotion, config: SimConfig | None = None) -> np.ndarray:
+    """Per-node disagreement of one simulator step with the reference [m/s], (N-1,).
+
+    For each node ``k`` the simulator starts from the reference's body state at
+    ``k``, applies the reference's efforts for the node's step and is compared
+    with node ``k+1``: the largest error of any body's centre-of-mass velocity.
+    A reference that the simulator reproduces step by step has small defects
+    everywhere; large ones show where the two models' contact semantics differ
+    (or where the motion is too violent for its step).
+    """
+    p = SkaterParams.from_dict(ref.meta["params"])
+    ground = Ground.from_settings(ref.meta.get("settings", {}))
+    sim = OllieSim(p, ground, config or SimConfig())
+    order = [ref.body(name) for name in BODY_NAMES]
+    vel = ref["body_vel"][:, order]
+    defects = np.zeros(ref.nodes - 1)
+    for k in range(ref.nodes - 1):
+        sim.restart()
+        sim.set_state_from_reference(ref, k)
+        sim.step(ref["u"][k], float(ref["t"][k + 1] - ref["t"][k]))
+        defects[k] = np.linalg.norm(sim.body_state()["vel"] - vel[k + 1], axis=1).max()
+    return defects

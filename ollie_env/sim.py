@@ -6,10 +6,13 @@ whose ends are the extension limits, i.e. the hard stops) with a gear joint
 keeping the two links parallel. Contacts carry the optimiser's meaning:
 
 - wheels: frictionless and inelastic against the ground;
-- tail and nose (the deck's ends): elastic (the model's restitution) and
-  frictionless against the ground;
-- feet: frictional (the model's mu) and inelastic against the deck, free to
-  leave it and land anywhere on it;
+- tail and nose (the deck's ends, small circles resting on the end points;
+  the rest of the deck does not meet the ground, as in the model): elastic
+  (the model's restitution) and frictionless against the ground;
+- feet: frictional (the model's mu) and inelastic against the deck (small
+  circles centred on the foot points, on a grip surface set below the deck
+  line by their radius, so that they touch at the model's contact point),
+  free to leave it and land anywhere on it;
 - the step of OD/OU: real geometry (two levels and a vertical face).
 
 The world frame is the model's: x forward, y up. Efforts are in SI units and
@@ -124,7 +127,7 @@ COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 #: over the joints' range the spring's own variation is below 1e-7 N (m)
 ACTUATOR_STIFFNESS = 1e-8
 SPATIAL_HASH_CELLS = 20  # the hash table's size, when SimConfig asks for a spatial hash
-_GROUND, _BOARD, _FOOT = 0b001, 0b010, 0b100
+_GROUND, _BOARD, _FOOT, _GRIP = 0b0001, 0b0010, 0b0100, 0b1000
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 
 
@@ -342,32 +345,38 @@ class OllieSim:
             self._bodies.append(body)
         board = self.bodies["board"]
         half = p.deck_length / 2
-        deck = pymunk.Segment(board, (-half, 0.0), (half, 0.0), DECK_RADIUS)
-        # the deck's ends are the tail and nose: elastic against the ground;
-        # the feet see its friction (pymunk multiplies the two shapes' values)
-        deck.elasticity, deck.friction = p.tail_restitution, 1.0
-        deck.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND | _FOOT)
-        deck.collision_type = _DECK_TYPE
-        self.deck = deck
+        # the deck meets the ground only at its ends, as in the model: small
+        # circles resting on the tail and nose points (elastic, frictionless)
+        self.deck_ends = []
+        for x in (-half, half):
+            end = pymunk.Circle(board, DECK_RADIUS, (x, DECK_RADIUS))
+            end.elasticity, end.friction = p.tail_restitution, 1.0
+            end.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
+            end.collision_type = _DECK_TYPE
+            self.deck_ends.append(end)
+        # the feet stand on the grip tape: a segment FOOT_RADIUS + DECK_RADIUS
+        # below the deck line, so that a foot circle centred on the foot point
+        # rests on it exactly when the foot point is on the deck line, and the
+        # contact point lies on the foot point's deck normal (the model's)
+        sink = -(FOOT_RADIUS + DECK_RADIUS)
+        grip = pymunk.Segment(board, (-half, sink), (half, sink), DECK_RADIUS)
+        # pymunk multiplies the two shapes' values: the feet see mu, inelastic
+        grip.elasticity, grip.friction = 0.0, 1.0
+        grip.filter = pymunk.ShapeFilter(categories=_GRIP, mask=_FOOT)
+        self.grip = grip
         self.wheels = []
         for x in (-p.wheelbase / 2, p.wheelbase / 2):
             wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
             wheel.elasticity, wheel.friction = 0.0, 0.0
             wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
             self.wheels.append(wheel)
-        self._shapes += [deck, *self.wheels]
+        self._shapes += [*self.deck_ends, grip, *self.wheels]
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):
-            # the circle stops DECK_RADIUS short of the foot point, so that the
-            # foot point rests on the deck line when the circle rests on the
-            # deck's collision surface (DECK_RADIUS above that line)
-            foot = pymunk.Circle(
-                self.bodies[name],
-                FOOT_RADIUS,
-                (p.lower_leg_length / 2 - FOOT_RADIUS - DECK_RADIUS, 0.0),
-            )
+            # centred on the foot point (the far end of the lower leg)
+            foot = pymunk.Circle(self.bodies[name], FOOT_RADIUS, (p.lower_leg_length / 2, 0.0))
             foot.elasticity, foot.friction = 0.0, p.foot_friction
-            foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_BOARD)
+            foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_GRIP)
             self.feet.append(foot)
             self._shapes.append(foot)
 
@@ -635,9 +644,10 @@ class OllieSim:
         for name, shape, other in (
             ("back_wheel", self.wheels[0], _GROUND),
             ("front_wheel", self.wheels[1], _GROUND),
-            ("deck_on_ground", self.deck, _GROUND),
-            ("back_foot", self.feet[0], _BOARD),
-            ("front_foot", self.feet[1], _BOARD),
+            ("deck_on_ground", self.deck_ends[0], _GROUND),
+            ("nose_on_ground", self.deck_ends[1], _GROUND),
+            ("back_foot", self.feet[0], _GRIP),
+            ("front_foot", self.feet[1], _GRIP),
         ):
             hits = self.space.shape_query(shape)
             out[name] = any(

@@ -56,3 +56,45 @@ def test_check_video_writes_the_replay_beside_the_reference(tmp_path):
         main(["check", str(shipped_reference_path("SO")), "--video", str(tmp_path / "a.mp4")]) == 2
     )
     assert not (tmp_path / "a.mp4").exists()
+
+
+def test_one_step_defects_are_small_where_the_models_agree_and_flag_a_wrong_effort():
+    """OD (no strike, a gentle motion) steps as the reference says; a wrong effort shows."""
+    import dataclasses
+
+    from ollie_env.replay import one_step_defects
+    from trajopt.check import ONE_STEP_MAX, ONE_STEP_P90, one_step_summary
+
+    ref = ReferenceMotion.load(shipped_reference_path("OD"))
+    summary = one_step_summary(ref)
+    assert summary.defects.shape == (ref.nodes - 1,)
+    assert summary.p90 <= ONE_STEP_P90 and summary.away.max() <= ONE_STEP_MAX
+    assert summary.meets_targets
+    arrays = dict(ref.arrays)
+    arrays["u"] = ref["u"].copy()
+    arrays["u"][10, 2] += 1500.0  # the back leg's force, about 2 BW off at node 10
+    wrong = dataclasses.replace(ref, arrays=arrays)
+    defects = one_step_defects(wrong)
+    assert defects[10] > summary.defects[10] + 0.5
+    assert np.delete(defects, 10) == pytest.approx(np.delete(summary.defects, 10))
+
+
+def test_check_one_step_prints_the_defects(capsys):
+    from trajopt.cli import main
+
+    main(["check", "--one-step", str(shipped_reference_path("OD"))])
+    out = capsys.readouterr().out
+    assert "one step: defect p90" in out and "targets (one step)" in out
+
+
+@pytest.mark.parametrize("manoeuvre", ["SO", "RO", "OD", "OU"])
+def test_a_loaded_foot_never_slides_faster_than_the_limit(manoeuvre):
+    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+    limit = ref.meta["settings"]["loaded_slip_max"]
+    feet = [ref.contact("back_foot"), ref.contact("front_foot")]
+    normal = np.linalg.norm(ref["contact_force"][:, feet], axis=2)
+    # a force at node n acts over the step whose slip node n+1 records
+    slip = np.abs(np.vstack([ref["contact_slip"][1:, feet], ref["contact_slip"][-1:, feet]]))
+    loaded = normal > 1.0  # N
+    assert loaded.any()
+    assert slip[loaded].max() <= limit + 1e-3

@@ -127,12 +127,19 @@ def test_reward_terms_are_reported_and_weighted():
 
 
 def test_zero_pd_action_with_feedforward_is_the_tracking_replay():
-    """The environment and ``trajopt check``'s tracking replay apply the same control."""
-    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    """The environment and ``trajopt check``'s tracking replay apply the same control.
+
+    On OD, which control-rate PD tracking lands (the test of the outcome).
+    """
+    ref = ReferenceMotion.load(shipped_reference_path("OD"))
     config = SimConfig()
     run = replay(ref, TrackingGains(), config)
     env = gym.make(
-        "Ollie-v0", reference_state_init=False, early_termination=False, sim_config=config
+        "Ollie-v0",
+        manoeuvre="OD",
+        reference_state_init=False,
+        early_termination=False,
+        sim_config=config,
     )
     env.reset(seed=0)
     board = [env.unwrapped.sim.bodies["board"].position]

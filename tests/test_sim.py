@@ -117,11 +117,12 @@ def test_contact_materials_carry_the_model_numbers():
     ground = [s for s in sim.space.shapes if s.body.body_type == s.body.STATIC]
     assert len(ground) == 2  # flat ground: two collinear segments meeting at the edge
     for foot in sim.feet:
-        assert foot.friction * sim.deck.friction == pytest.approx(P.foot_friction)
-        assert foot.elasticity * sim.deck.elasticity == 0.0  # feet land inelastically
+        assert foot.friction * sim.grip.friction == pytest.approx(P.foot_friction)
+        assert foot.elasticity * sim.grip.elasticity == 0.0  # feet land inelastically
     for g in ground:
-        assert sim.deck.elasticity * g.elasticity == pytest.approx(P.tail_restitution)
-        assert sim.deck.friction * g.friction == 0.0  # frictionless tail
+        for end in sim.deck_ends:
+            assert end.elasticity * g.elasticity == pytest.approx(P.tail_restitution)
+            assert end.friction * g.friction == 0.0  # frictionless tail and nose
         for wheel in sim.wheels:
             assert wheel.elasticity * g.elasticity == 0.0 and wheel.friction * g.friction == 0.0
 
@@ -136,7 +137,7 @@ def test_foot_on_deck_sticks_below_mu_n_and_slides_above(push_ratio, slides):
     space.gravity = (0, -P.gravity)
     space.iterations = sim.config.iterations
     deck = pymunk.Segment(space.static_body, (-1, 0), (1, 0), 0.0)
-    deck.friction, deck.elasticity = sim.deck.friction, 0.0
+    deck.friction, deck.elasticity = sim.grip.friction, 0.0
     mass = 7.3
     foot_body = pymunk.Body(mass, pymunk.moment_for_circle(mass, 0, 0.01))
     foot_body.position = (0, 0.01)

@@ -137,26 +137,29 @@ def test_a_failed_unscheduled_stage_with_nothing_solved_restarts_from_the_schedu
     assert jp_start == pytest.approx(log[0]["J_P"], rel=1e-2)
 
 
-def test_accelerations_are_the_velocity_steps_but_at_the_pop_node():
-    """Only the pop node has an acceleration variable; the rest follow from dq and h."""
+def test_accelerations_are_the_velocity_steps_the_pop_node_from_the_impact():
+    """No acceleration variables: the pop node's step starts from the impact's velocity."""
     p, s = build_settings("SO", {})
     prob = transcribe(p, s)
-    assert "acc_pop" in prob.variables and "acc" not in prob.variables
+    assert "acc" not in prob.variables and "acc_pop" not in prob.variables
     rng = np.random.default_rng(3)
     values = prob.variables.unpack(prob.variables.pack(initial_guess(p, s)))
     values["dq"] = rng.normal(size=values["dq"].shape)
     values["h"] = rng.uniform(0.8, 1.2, size=values["h"].shape)
-    values["acc_pop"] = rng.normal(size=values["acc_pop"].shape)
+    values["impact_dq"] = rng.normal(size=values["impact_dq"].shape)
     values = prob.variables.unpack(prob.variables.pack(values))  # within the bounds
-    acc = prob.with_derived(values)["acc"]
+    derived = prob.with_derived(values)
+    acc = derived["acc"]
     dt = s.master_step * values["h"][0]
     k = s.pop_node
     expected = np.diff(values["dq"], axis=1) / dt / p.gravity
     others = [n for n in range(s.nodes - 1) if n != k]
     assert acc.shape == (11, s.nodes)
     assert acc[:, others] == pytest.approx(expected[:, others], rel=1e-12)
-    assert acc[:, k] == pytest.approx(values["acc_pop"][:, 0])
-    assert not np.allclose(acc[:, k], expected[:, k])  # the impact map owns that step
+    after = values["impact_dq"][:, 0]
+    assert derived["impact_dq"][:, 0] == pytest.approx(after)
+    assert acc[:, k] == pytest.approx((values["dq"][:, k + 1] - after) / dt[k] / p.gravity)
+    assert not np.allclose(acc[:, k], expected[:, k])  # the impact owns part of that step
     assert np.all(acc[:, -1] == 0.0)  # the static last node
 
 

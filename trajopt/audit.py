@@ -13,17 +13,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.model import SkaterParams
+from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion
 
 from . import contacts
 from .dynamics import eom_functions
+from .impact import IMPACT_CONTACTS, impact_errors
 from .problem import eom_row_scale
 
 TOLERANCES = {
     "eom": 1e-5,  # scaled residual (acceleration in g)
     "integrator": 1e-6,  # m, m/s
-    "impact": 1e-5,  # m/s
+    "impact": 1e-5,  # m/s: momentum balance (or the map), body velocities
+    "impact_restitution": 1e-5,  # m/s
+    "impact_energy": 1e-6,  # J gained (a physical impact loses energy)
+    "impact_rules": 1e-5,  # N s, m/s: pushing impulses, closed contacts, friction
     "penetration": 1e-5,  # m
     "negative_force": 1e-5,  # BW
     "complementarity": 1e-5,  # BW*m and BW*m/s
@@ -64,23 +68,35 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     f_t, f_n = kin.deck_components(q[:, 2], force[:, feet_idx])
     stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
     scale = eom_row_scale(p)
+    impacts = ref["impact_nodes"].tolist()
+    # the smooth step of an impact node starts from the velocity after the
+    # impact (files without impact arrays: the old order, impact after the step)
+    has_arrays = "impact_dq" in ref.arrays
+    dq_step = dq.copy()
+    if has_arrays:
+        for i, k in enumerate(impacts):
+            dq_step[k] = ref["impact_dq"][i, 1]
     feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet
     for j in range(2):
         feet_forces[0, j::2] = f_t[:, j]
         feet_forces[1, j::2] = f_n[:, j]
-    residual = f["residual"].map(n)(q.T, dq.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
+    residual = f["residual"].map(n)(q.T, dq_step.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
     eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
 
     dt = np.diff(t)
     pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * dq[1:]).max()
-    vel_step = dq[1:] - dq[:-1] - dt[:, None] * ddq[:-1]
-    impacts = set(ref["impact_nodes"].tolist())
-    impact_err = 0.0
-    for k in impacts:
-        before = dq[k] + dt[k] * ddq[k]
-        expected = _impact_after(p, q[k], dq[k], before, settings.get("impact", "consistent"))
-        impact_err = max(impact_err, float(np.abs(dq[k + 1] - expected).max()))
-        vel_step[k] = 0.0
+    vel_step = dq[1:] - dq_step[:-1] - dt[:, None] * ddq[:-1]
+    impact = {"impact": 0.0, "impact_restitution": 0.0, "impact_energy": 0.0, "impact_rules": 0.0}
+    kind = settings.get("impact", "board")
+    for i, k in enumerate(impacts):
+        if not has_arrays:  # an older file: the board-only or paper map after the step
+            before = dq[k] + dt[k] * ddq[k]
+            expected = _impact_after(p, q[k], dq[k], before, kind)
+            impact["impact"] = max(impact["impact"], float(np.abs(dq[k + 1] - expected).max()))
+            vel_step[k] = 0.0
+            continue
+        for name, value in _impact_errors(p, ref, i, k, kind).items():
+            impact[name] = max(impact[name], value)
     vel_err = np.abs(vel_step).max()
 
     gaps = ref["contact_gap"]
@@ -101,7 +117,7 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     errors = {
         "eom": eom_err,
         "integrator": float(max(pos_err, vel_err)),
-        "impact": impact_err,
+        **impact,
         "penetration": penetration,
         "negative_force": negative,
         "complementarity": float(max(comp, sliding)),
@@ -109,6 +125,35 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
         "friction_direction": opposing,
     }
     return AuditResult(errors)
+
+
+def _impact_errors(p: SkaterParams, ref: ReferenceMotion, i: int, k: int, kind: str) -> dict:
+    """Errors of impact ``i`` (at node ``k``) from the file's impact arrays."""
+    before, after = ref["impact_dq"][i]
+    if kind in ("board", "paper", "consistent"):
+        expected = _impact_after(p, ref["q"][k], before, before, kind)
+        return {"impact": float(np.abs(after - expected).max())}
+    # the impulses in the impact's rows: normal along each contact's normal,
+    # tangential along the deck (feet)
+    names = list(ref["contact_names"])
+    impulse = ref["impact_impulse"][i]
+    normals = ref["contact_normal"][k]
+    normal = np.array([impulse[names.index(c)] @ normals[names.index(c)] for c in IMPACT_CONTACTS])
+    e_s = np.array([np.cos(ref["q"][k, 2]), np.sin(ref["q"][k, 2])])
+    tangential = np.array([impulse[names.index(c)] @ e_s for c in IMPACT_CONTACTS[3:]])
+    gaps = np.array([ref["contact_gap"][k, names.index(c)] for c in IMPACT_CONTACTS])
+    dt = float(ref["t"][k + 1] - ref["t"][k])
+    errors = impact_errors(p, ref["q"][k], before, after, normal, tangential, gaps, dt)
+    # the bodies' velocities before and after are those of impact_dq
+    vel = kin.evaluate(p, np.stack([ref["q"][k]] * 2), ref["impact_dq"][i])
+    order = [ref.body(name) for name in BODY_NAMES]
+    body = max(
+        np.abs(vel["vel"] - ref["impact_body_vel"][i][:, order]).max(),
+        np.abs(vel["omega"] - ref["impact_body_omega"][i][:, order]).max(),
+        np.abs(before - ref["dq"][k]).max(),
+    )
+    errors["impact"] = max(errors["impact"], float(body))
+    return errors
 
 
 def _impact_after(

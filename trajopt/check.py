@@ -17,6 +17,7 @@ from ollie_env.replay import (
     TrackingGains,
     contact_events,
     event_errors,
+    one_step_defects,
     reference_touching,
     replay,
     replay_touching,
@@ -25,6 +26,57 @@ from ollie_env.success import ollie_outcome
 
 BOARD_RMS_TARGET = 0.03  # m
 EVENT_TARGET = 2  # nodes
+ONE_STEP_P90 = 0.2  # m/s, 90th percentile of the one-step defect away from the strike
+ONE_STEP_MAX = 0.5  # m/s, its maximum away from the strike, and at the strike
+
+
+@dataclass
+class OneStepSummary:
+    """The one-step defects of a reference (see :func:`ollie_env.replay.one_step_defects`)."""
+
+    defects: np.ndarray  # (N-1,) m/s
+    strike: int | None  # the tail strike's node
+
+    @property
+    def away(self) -> np.ndarray:
+        mask = np.ones(self.defects.size, bool)
+        if self.strike is not None:
+            mask[self.strike] = False
+        return self.defects[mask]
+
+    @property
+    def p90(self) -> float:
+        return float(np.percentile(self.away, 90))
+
+    @property
+    def worst_node(self) -> int:
+        masked = self.defects.copy()
+        if self.strike is not None:
+            masked[self.strike] = -1.0
+        return int(np.argmax(masked))
+
+    @property
+    def at_strike(self) -> float | None:
+        return None if self.strike is None else float(self.defects[self.strike])
+
+    @property
+    def meets_targets(self) -> bool:
+        strike_ok = self.at_strike is None or self.at_strike <= ONE_STEP_MAX
+        return self.p90 <= ONE_STEP_P90 and float(self.away.max()) <= ONE_STEP_MAX and strike_ok
+
+
+def one_step_summary(ref: ReferenceMotion) -> OneStepSummary:
+    strike = int(ref["impact_nodes"][0]) if ref["impact_nodes"].size else None
+    return OneStepSummary(one_step_defects(ref), strike)
+
+
+def format_one_step(summary: OneStepSummary) -> str:
+    strike = "no strike" if summary.at_strike is None else f"at the strike {summary.at_strike:.2f}"
+    return (
+        f"  one step: defect p90 {summary.p90:.2f} m/s, max {summary.away.max():.2f} m/s "
+        f"(node {summary.worst_node}), {strike} m/s"
+        f"{'' if summary.meets_targets else '  <-- above target'}"
+    )
 
 
 @dataclass

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -11,7 +12,7 @@ from ollie_env import metrics
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
 
-from .settings import MANOEUVRES, build_settings, load_config_file
+from .settings import IMPACT_MAPS, MANOEUVRES, build_settings, load_config_file
 
 
 def _parse_sets(items: list[str]) -> dict[str, str]:
@@ -43,7 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
     solve.add_argument(
-        "--impact", choices=("consistent", "paper"), help="tail impact map (default: consistent)"
+        "--impact",
+        choices=IMPACT_MAPS,
+        help="tail impact map: the whole skater and board (system, the default), "
+        "the board alone (board) or the paper's eq. 7 (paper)",
     )
     solve.add_argument("--warm-start", type=Path, help="reference file to start from")
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
@@ -66,6 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the PD loop at every physics substep (default) or once per control step",
     )
     check.add_argument(
+        "--one-step",
+        action="store_true",
+        help="also step the simulator once from every node and compare with the next "
+        "(the per-node velocity defect)",
+    )
+    check.add_argument(
         "--video",
         type=Path,
         help="GIF of the tracking replay beside the reference (one reference), "
@@ -82,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if args.command == "solve":
             return cmd_solve(args)
@@ -128,6 +139,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         warm_start=str(args.warm_start) if args.warm_start else None,
         seed=args.seed,
     )
+    # the command that made the reference, to make it again
+    ref.meta["command"] = shlex.join(["python", "-m", "trajopt", *getattr(args, "argv", [])])
     solved = ref.meta["solver"]["solved"]
     facts = ref.meta["solver"]["facts"]
     details = ref.meta["solver"]["fact_details"]
@@ -183,7 +196,15 @@ def cmd_audit(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     from ollie_env.replay import TrackingGains, replay
 
-    from .check import check_reference, format_rows, write_replay_gif
+    from .check import (
+        ONE_STEP_MAX,
+        ONE_STEP_P90,
+        check_reference,
+        format_one_step,
+        format_rows,
+        one_step_summary,
+        write_replay_gif,
+    )
 
     gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd, args.pd_rate)
     if args.video is not None and args.video.suffix.lower() not in ("", ".gif"):
@@ -194,6 +215,10 @@ def cmd_check(args: argparse.Namespace) -> int:
         rows = check_reference(ref, gains)
         print(format_rows(str(path), rows))
         failed = failed or not rows[-1].meets_targets
+        if args.one_step:
+            summary = one_step_summary(ref)
+            print(format_one_step(summary))
+            failed = failed or not summary.meets_targets
         if args.video is not None:
             target = args.video
             if len(args.references) > 1 or args.video.suffix == "":
@@ -203,6 +228,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(
         "targets (tracking): board RMS <= 3 cm, every contact event within 2 nodes, ollie succeeded"
     )
+    if args.one_step:
+        print(
+            f"targets (one step): 90th percentile <= {ONE_STEP_P90} m/s and max <= "
+            f"{ONE_STEP_MAX} m/s away from the tail strike, <= {ONE_STEP_MAX} m/s at it"
+        )
     return 1 if failed else 0
 
 

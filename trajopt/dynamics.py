@@ -153,6 +153,17 @@ def eom_functions(p: SkaterParams) -> dict[str, ca.Function]:
     }
 
 
+#: a standing pose, where the mass matrix's diagonal scales the NLP's rows
+STANDING_Q = (0.225, 0.09, 0.0, 0.225, 0.84, 0.0, 1.5707963267948966, 0.0, 0.3, 0.0, 0.3)
+
+
+def mass_scale(p: SkaterParams):
+    """Diagonal of the mass matrix at :data:`STANDING_Q` [kg, kg m^2]: a row scale."""
+    import numpy as np
+
+    return np.diag(np.asarray(eom_functions(p)["mass_matrix"](STANDING_Q)))
+
+
 def forward_dynamics(p: SkaterParams, q, dq, u=None, wheel=None, feet=None, stops=None):
     """Numeric accelerations ``ddq`` for a state and forces (SI), solving ``M ddq = Q - bias``."""
     import numpy as np

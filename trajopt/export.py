@@ -10,6 +10,7 @@ from ollie_env.ground import Ground
 from ollie_env.model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES, U_NAMES, SkaterParams
 from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
 
+from .impact import FOOT_ROWS, IMPACT_CONTACTS
 from .settings import ProblemSettings
 
 CONTACT_NAMES = GROUND_POINTS + FEET
@@ -70,10 +71,13 @@ def reference_from_values(
     for j in range(2):
         force[:, 4 + j] = tangential[:, j, None] * e_s + normal[:, j, None] * n_s
     impact_nodes = np.array([] if s.pop_node is None else [s.pop_node], dtype=np.int64)
+    impacts = {}
     if s.pop_node is not None:
-        # the tail's impulse, spread over the impact step, as an average force
-        kk = s.pop_node
-        force[kk, 2, 1] = stats.get("tail_impulse", 0.0) / (t[kk + 1] - t[kk])
+        impacts = impact_arrays(p, q[s.pop_node], dq[s.pop_node], ddq[s.pop_node], values)
+        # the smooth step of the impact node starts from the velocity after the
+        # impact: its body accelerations are those of that velocity
+        k["acc"][s.pop_node] = impacts.pop("_acc")
+        k["alpha"][s.pop_node] = impacts.pop("_alpha")
 
     u = values["u"].T.copy()
     u *= bw  # torques in BW*m -> N*m and forces in BW -> N
@@ -103,6 +107,7 @@ def reference_from_values(
         "contact_force": force,
         "impact_nodes": impact_nodes,
         "joint_stop_force": (values["stop_out"] - values["stop_in"]).T * bw,
+        **impacts,
     }
     meta = {
         "format": FORMAT_NAME,
@@ -115,6 +120,40 @@ def reference_from_values(
         "units": "SI; forces on the contact owner from the surface; world frame x forward, y up",
     }
     return ReferenceMotion(arrays, meta)
+
+
+def impact_arrays(
+    p: SkaterParams, q_k: np.ndarray, dq_k: np.ndarray, ddq_k: np.ndarray, values: dict
+) -> dict[str, np.ndarray]:
+    """The impact's arrays (one impact, K = 1) from the derived ``impact_*`` blocks.
+
+    ``impact_impulse`` (1, C, 2): world-frame impulse on each contact's owner
+    from its surface [N s]; ``impact_dq`` (1, 2, Q) and ``impact_body_vel``
+    (1, 2, B, 2), ``impact_body_omega`` (1, 2, B): before [0] and after [1].
+    Also ``_acc`` and ``_alpha``: the bodies' accelerations of the smooth step
+    that follows, at the velocity after the impact.
+    """
+    after = np.ravel(values["impact_dq"])
+    normal = np.ravel(values["impact_normal"])  # IMPACT_CONTACTS order
+    tangential = np.ravel(values["impact_tangential"])
+    e_s, n_s = (a[0] for a in kin.deck_axes_numeric(np.array([q_k[2]])))
+    impulse = np.zeros((len(CONTACT_NAMES), 2))
+    for row, name in enumerate(IMPACT_CONTACTS):
+        j = CONTACT_NAMES.index(name)
+        if row in FOOT_ROWS:
+            impulse[j] = tangential[row - FOOT_ROWS[0]] * e_s + normal[row] * n_s
+        else:
+            impulse[j, 1] = normal[row]
+    before_k = kin.evaluate(p, q_k, dq_k)
+    after_k = kin.evaluate(p, q_k, after, ddq_k)
+    return {
+        "impact_impulse": impulse[None],
+        "impact_dq": np.stack([dq_k, after])[None],
+        "impact_body_vel": np.stack([before_k["vel"][0], after_k["vel"][0]])[None],
+        "impact_body_omega": np.stack([before_k["omega"][0], after_k["omega"][0]])[None],
+        "_acc": after_k["acc"][0],
+        "_alpha": after_k["alpha"][0],
+    }
 
 
 def _spin_velocity(omega: np.ndarray, rel: np.ndarray) -> np.ndarray:

@@ -54,8 +54,9 @@ def check_facts(ref: ReferenceMotion, s: ProblemSettings) -> list[Fact]:
             "tail pops at the scheduled node",
             abs(tail[k]) < GAP_TOL
             and ref["impact_nodes"].tolist() == [k]
-            and ref["contact_force"][k, ref.contact("tail"), 1] > 0,
-            f"tail gap at node {k}: {tail[k]:.1e} m",
+            and ref["impact_impulse"][0, ref.contact("tail"), 1] > 0,
+            f"tail gap at node {k}: {tail[k]:.1e} m, impulse "
+            f"{ref['impact_impulse'][0, ref.contact('tail'), 1]:.2f} N s",
         )
     if s.min_wheel_height is not None:
         peak = metrics.peak_wheel_height(ref)

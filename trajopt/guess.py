@@ -14,6 +14,7 @@ import numpy as np
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
 
+from .impact_nlp import impact_guess
 from .problem import ground_heights
 from .settings import ProblemSettings
 
@@ -176,9 +177,8 @@ def initial_guess(
         "start_speed": np.array([[dq[0, 0]]]),
     }
     if s.pop_node is not None:
-        # the only acceleration the NLP takes; the others follow from dq
         k = s.pop_node
-        guess["acc_pop"] = ((dq[k + 1] - dq[k]) / dt[k] / p.gravity)[:, None]
+        guess.update(impact_guess(s, p, q[k], dq[k]))
     if s.has_step:
         gx = board[:, 0][None, :] + np.array([[-0.225], [0.225], [-0.4], [0.4]])
         rel = gx - s.step_edge_x

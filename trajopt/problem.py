@@ -21,7 +21,8 @@ from ollie_env.ground import Ground
 from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
 
 from . import contacts
-from .dynamics import eom_functions
+from .dynamics import eom_functions, mass_scale
+from .impact_nlp import add_impact
 from .nlp_blocks import Constraints, DecisionVariables
 from .settings import ProblemSettings
 
@@ -29,14 +30,11 @@ if TYPE_CHECKING:
     from .schedule import ContactSchedule
 
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
-ACC_MAX_G = 200.0  # bound on the pop node's acceleration variable [g]
 
 
 def eom_row_scale(p: SkaterParams) -> np.ndarray:
     """Per-row scale of the EOM residual: the diagonal of M at a standing pose times g."""
-    q = np.array([0.225, 0.09, 0, 0.225, 0.84, 0, np.pi / 2, 0, 0.3, 0, 0.3])
-    mass = np.asarray(eom_functions(p)["mass_matrix"](q))
-    return np.diag(mass) * p.gravity
+    return mass_scale(p) * p.gravity
 
 
 @dataclass
@@ -45,8 +43,6 @@ class NodeFunctions:
 
     eom: ca.Function  # scaled EOM residual
     geometry: ca.Function  # contact geometry of one node
-    tail_velocity: ca.Function  # vertical velocity of the tail (paper impact map)
-    tail_jacobian: ca.Function  # d(tail y)/d(board q)
 
 
 def build_node_functions(p: SkaterParams) -> NodeFunctions:
@@ -80,23 +76,22 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
         ["q", "dq"],
         ["x", "y", "along", "above", "slip"],
     )
-    tail_y = points[2][1]
-    tail_velocity = ca.Function("tail_velocity", [q, dq], [ca.jtimes(tail_y, q, dq)])
-    tail_jacobian = ca.Function("tail_jacobian", [q], [ca.jacobian(tail_y, q[:3])])
-    return NodeFunctions(eom, geometry, tail_velocity, tail_jacobian)
+    return NodeFunctions(eom, geometry)
 
 
-def node_accelerations(dq, dt, gravity: float, pop_node: int | None, acc_pop=None):
-    """Generalised acceleration of every node [g], (NQ, N).
+def node_accelerations(dq, dt, gravity: float, pop_node: int | None, dq_after=None):
+    """Generalised acceleration of every node's smooth step [g], (NQ, N).
 
     Semi-implicit Euler's velocity step ``(dq[n+1] - dq[n]) / dt[n]``, except at
-    the tail-pop node, whose next velocity is the impact map's: there the
-    acceleration before the impact is its own variable ``acc_pop`` (NQ, 1).
-    The last node's is zero: the rider ends still, the contacts carrying the
-    weight. ``dt`` is (1, N-1) [s]; numbers: :meth:`OllieProblem.with_derived`.
+    the tail-pop node, whose step starts from the impact map's velocity
+    ``dq_after`` (NQ, 1): there it is ``(dq[k+1] - dq_after) / dt[k]``. The last
+    node's is zero: the rider ends still, the contacts carrying the weight.
+    ``dt`` is (1, N-1) [s]; numbers: :meth:`OllieProblem.with_derived`.
     """
     steps = (dq[:, 1:] - dq[:, :-1]) / (ca.repmat(dt, NQ, 1) * gravity)
-    columns = [acc_pop if n == pop_node else steps[:, n] for n in range(steps.shape[1])]
+    columns = [steps[:, n] for n in range(steps.shape[1])]
+    if pop_node is not None:
+        columns[pop_node] = (dq[:, pop_node + 1] - dq_after) / (dt[0, pop_node] * gravity)
     return ca.horzcat(*columns, ca.DM.zeros(NQ, 1))
 
 
@@ -187,9 +182,6 @@ def transcribe(
     q = V.add("q", NQ, N, q_lo[:, None], q_hi[:, None])
     dq = V.add("dq", NQ, N, -v_hi[:, None], v_hi[:, None])
     k = s.pop_node
-    # the velocity step's acceleration is (dq[n+1] - dq[n]) / dt[n]; only the
-    # pop node, whose next velocity comes from the impact map, has its own
-    acc_pop = V.add("acc_pop", NQ, 1, -ACC_MAX_G, ACC_MAX_G) if k is not None else None
     h = V.add("h", 1, N - 1, s.step_factor_min, s.step_factor_max, 1.0)
     u_hi = np.array([p.leg_force_max_bw if f else p.torque_max_bwm for f in U_IS_FORCE])
     u = V.add("u", NU, N, -u_hi[:, None], u_hi[:, None])
@@ -206,33 +198,7 @@ def transcribe(
     dt = s.master_step * h  # (1, N-1) [s]
     dt_node = ca.horzcat(dt, dt[:, -1])  # weight of each node's effort
 
-    # ---------------- dynamics ----------------
-    eom = fn.eom.map(N)
-    tangential = fric_pos - fric_neg
-    g = p.gravity
-    acc = node_accelerations(dq, dt, g, k, acc_pop)
-    prob.derived["acc"] = acc
-    C.equal("eom", eom(q, dq, acc, u, wheel, tangential, normal, stop_out - stop_in))
-    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
-    C.equal("integrate_q", pos_res)
-    if k is not None:
-        before = dq[:, k] + dt[0, k] * acc_pop * g
-        if s.impact == "consistent":
-            jac = fn.tail_jacobian(q[:, k])
-            board_mass = ca.diag(ca.DM([p.deck_mass, p.deck_mass, p.deck_inertia]))
-            after_board, impulse = contacts.restitution_impulse(
-                board_mass, jac, before[:3], p.tail_restitution
-            )
-            after = ca.vertcat(after_board, before[3:])
-            prob.extra_outputs["tail_impulse"] = impulse
-            C.add("tail_approaches", ca.mtimes(jac, before[:3]), -np.inf, 0.0)
-        else:  # paper eq. 7: only the board's vertical velocity changes
-            v_tail = fn.tail_velocity(q[:, k], dq[:, k])
-            after = ca.vertcat(before[0], -p.tail_restitution * v_tail + before[1], before[2:])
-            prob.extra_outputs["tail_impulse"] = p.deck_mass * (after[1] - before[1])
-        C.equal("impact_map", dq[:, k + 1] - after)
-
-    # ---------------- contacts ----------------
+    # ---------------- contact geometry ----------------
     geo = fn.geometry.map(N)
     gx, gy, along, above, slip = geo(q, dq)
     _, _, _, _, slip_after = geo(_next(q), _next(dq))
@@ -250,6 +216,25 @@ def transcribe(
         gap = gy - ground
     else:
         gap = gy
+
+    # ---------------- dynamics ----------------
+    # the tail strike: impact first (at the strike instant, velocity dq[k]),
+    # then node k's smooth step from the velocity after it
+    after = None
+    dq_eom = dq
+    if k is not None:
+        after = add_impact(prob, q[:, k], dq[:, k], gap[:3, k], above[:, k], dt[0, k])
+        dq_eom = ca.horzcat(dq[:, :k], after, dq[:, k + 1 :])
+    eom = fn.eom.map(N)
+    tangential = fric_pos - fric_neg
+    g = p.gravity
+    acc = node_accelerations(dq, dt, g, k, after)
+    prob.derived["acc"] = acc
+    C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in))
+    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
+    C.equal("integrate_q", pos_res)
+
+    # ---------------- contacts ----------------
     C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
     wheel_gap_next = _next(gap[:2, :])
     C.at_least("foot_gap", above)
@@ -258,6 +243,15 @@ def transcribe(
     mu = p.foot_friction
     C.equal("slip_split", slip_after - (slip_pos - slip_neg))
     C.at_least("friction_cone", contacts.friction_cone(mu, normal, fric_pos, fric_neg))
+    if s.loaded_slip_max is not None:
+        # a loaded foot drags over the grip tape, it does not skid across it:
+        # N (|slip| - limit) <= 0, the slip being that of the force's step
+        C.add(
+            "loaded_slip",
+            normal * (slip_pos + slip_neg - s.loaded_slip_max),
+            -np.inf,
+            0.0,
+        )
     # the smooth Coulomb law of the scheduled stages that smooth friction:
     # friction opposes slip, saturating at the cone; elsewhere a free row of
     # zeros (its weight is 0), so that it cannot disturb the linear algebra
@@ -284,13 +278,19 @@ def transcribe(
     torques = u[[0, 1, 3], :]
     prob.objective_parts["J_F"] = ca.sum2(ca.sum1(forces**2) * dt_node)
     prob.objective_parts["J_tau"] = ca.sum2(ca.sum1(torques**2) * dt_node)
+    # an absorbed landing: contact forces cost too (a slam concentrates them
+    # in one step, which their square charges for)
+    contact = ca.sum1(wheel**2) + ca.sum1(normal**2)
+    prob.objective_parts["J_C"] = s.contact_force_weight * ca.sum2(contact * dt_node)
     total_products = 0
     weighted = 0
     for name, expr in prob.products.items():
         part = ca.sum1(ca.sum2(expr))
         total_products += part
         gain = s.ground_penalty_gain if name in ("wheel_ground", "step") else 1.0
-        if name != "foot_friction":
+        # friction and the impact's modes are complementarity in every
+        # stage; a schedule fixes the other contacts
+        if name not in ("foot_friction", "impact"):
             gain = gain * prob.parameters["unscheduled_contacts"]
         weighted += gain * part
     prob.objective_parts["J_P"] = total_products

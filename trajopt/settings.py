@@ -19,7 +19,9 @@ from typing import Any
 from ollie_env.model import SkaterParams
 from ollie_env.reference import MANOEUVRES
 
-IMPACT_MAPS = ("consistent", "paper")
+IMPACT_MAPS = ("system", "board", "paper")
+#: earlier names of the impact maps, still accepted
+IMPACT_ALIASES = {"consistent": "board"}
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class ProblemSettings:
     step_factor_max: float = 1.2
     alpha: float = 1000.0  # weight of the complementarity penalty J_P
     ground_penalty_gain: float = 100.0  # extra weight on wheel-ground products
-    impact: str = "consistent"  # tail impact map: "consistent" or "paper"
+    impact: str = "system"  # tail impact map: "system", "board" or "paper"
     pop_node: int | None = 20  # tail strikes between this node and the next
     peak_node: int | None = 33  # node where both wheels must clear min_wheel_height
     min_wheel_height: float | None = 0.5  # m above the ground beneath each wheel
@@ -50,10 +52,17 @@ class ProblemSettings:
     speed_max: float = 8.0  # m/s, bound on linear velocities
     spin_max: float = 40.0  # rad/s, bound on angular velocities
     contact_force_max_bw: float = 10.0  # bound on every contact force, BW
+    #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
+    contact_force_weight: float = 0.0
+    #: fastest slip [m/s] of a foot that carries load (None: no limit); a
+    #: skater's front foot drags up the grip tape at about 1 m/s
+    loaded_slip_max: float | None = 2.0
 
     def __post_init__(self) -> None:
         if self.manoeuvre not in MANOEUVRES:
             raise ValueError(f"manoeuvre must be one of {MANOEUVRES}, got {self.manoeuvre!r}")
+        if self.impact in IMPACT_ALIASES:
+            object.__setattr__(self, "impact", IMPACT_ALIASES[self.impact])
         if self.impact not in IMPACT_MAPS:
             raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
         if self.nodes < 10:
@@ -68,9 +77,17 @@ class ProblemSettings:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.loaded_slip_max is not None and not self.loaded_slip_max > 0:
+            raise ValueError(f"loaded_slip_max must be positive [m/s], got {self.loaded_slip_max}")
         if not self.step_factor_min <= self.step_factor_max:
             raise ValueError("step_factor_min must not exceed step_factor_max")
-        for name in ("alpha", "ground_penalty_gain", "step_height", "initial_speed_max"):
+        for name in (
+            "alpha",
+            "ground_penalty_gain",
+            "step_height",
+            "initial_speed_max",
+            "contact_force_weight",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")
         for name in ("pop_node", "peak_node"):

@@ -294,7 +294,7 @@ def _compile(prob: OllieProblem) -> _Compiled:
     V, C = prob.variables, prob.constraints
     x = V.vector()
     parts = prob.objective_parts
-    f = parts["J_F"] + parts["J_tau"] + parts["penalty"]
+    f = parts["J_F"] + parts["J_tau"] + parts["J_C"] + parts["penalty"]
     p = ca.vertcat(*prob.parameters.values())
     # expand the MX graph to SX once, instead of once per solver
     expanded = ca.Function("nlp", [x, p], [f, C.vector()]).expand()
@@ -486,8 +486,8 @@ def solve(
     x = V.vector()  # the symbolic (MX) variables the problem's expressions use
     values = prob.with_derived(V.unpack(x0))
     parts = prob.objective_parts
-    parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_P")])
-    jf, jt, jp = (float(v) for v in parts_fun(x0))
+    parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_C", "J_P")])
+    jf, jt, jc, jp = (float(v) for v in parts_fun(x0))
     gval = np.asarray(full.function(x0, full.parameters("unscheduled"))[1]).ravel()
     lbg, ubg = bounds["unscheduled"].lbg, bounds["unscheduled"].ubg
     viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
@@ -513,7 +513,13 @@ def solve(
         status=stats.get("return_status", "?"),
         iterations=iterations,
         wall_time=time.perf_counter() - start,
-        objective={"J_F": jf, "J_tau": jt, "J_P": jp, "total": jf + jt + settings.alpha * jp},
+        objective={
+            "J_F": jf,
+            "J_tau": jt,
+            "J_C": jc,
+            "J_P": jp,
+            "total": jf + jt + jc + settings.alpha * jp,
+        },
         max_complementarity=max_comp,
         max_violation=float(viol.max(initial=0.0)),
         worst_violations=C.violations(gval),

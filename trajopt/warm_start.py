@@ -8,6 +8,7 @@ from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
 
+from .impact_nlp import impact_guess
 from .settings import ProblemSettings
 
 
@@ -51,8 +52,7 @@ def guess_from_reference(
     }
     if s.pop_node is not None:
         k = s.pop_node
-        ddq = ref.interpolate(times[k : k + 1], "ddq") * rate[k] ** 2
-        guess["acc_pop"] = ddq.T / p.gravity
+        guess.update(impact_guess(s, p, q[k], dq[k]))
     if "joint_stop_force" in ref.arrays:
         stops = ref.interpolate(times, "joint_stop_force") / bw
         guess["stop_out"] = np.maximum(stops, 0).T
