@@ -82,7 +82,7 @@ def add_impact(prob: OllieProblem, q_k, dq_k, ground_gap_k, above_k, dt_k) -> ca
 def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
     """Whole-system impact: momentum balance, restitution, modes by complementarity."""
     p, s, V, C = prob.params, prob.settings, prob.variables, prob.constraints
-    v_hi = np.array([s.speed_max if i in (0, 1, 3, 4, 8, 10) else s.spin_max for i in range(NQ)])
+    v_hi = s.velocity_bounds()
     after = V.add("impact_dq", NQ, 1, -v_hi[:, None], v_hi[:, None])
     normal = V.add("impact_normal", 5, 1, 0.0, IMPULSE_MAX)
     fric_pos = V.add("impact_friction_pos", 2, 1, 0.0, IMPULSE_MAX)

@@ -29,8 +29,6 @@ from .settings import ProblemSettings
 if TYPE_CHECKING:
     from .schedule import ContactSchedule
 
-LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
-
 
 def eom_row_scale(p: SkaterParams) -> np.ndarray:
     """Per-row scale of the EOM residual: the diagonal of M at a standing pose times g."""
@@ -178,7 +176,7 @@ def transcribe(
             p.leg_extension_max,
         ]
     )
-    v_hi = np.array([s.speed_max if i in LINEAR_DOFS else s.spin_max for i in range(NQ)])
+    v_hi = s.velocity_bounds()
     q = V.add("q", NQ, N, q_lo[:, None], q_hi[:, None])
     dq = V.add("dq", NQ, N, -v_hi[:, None], v_hi[:, None])
     k = s.pop_node

@@ -16,9 +16,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from ollie_env.model import SkaterParams
+import numpy as np
+
+from ollie_env.model import NQ, SkaterParams
 from ollie_env.reference import MANOEUVRES
 
+LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
 IMPACT_MAPS = ("system", "board", "paper")
 #: earlier names of the impact maps, still accepted
 IMPACT_ALIASES = {"consistent": "board"}
@@ -52,6 +55,8 @@ class ProblemSettings:
     speed_max: float = 8.0  # m/s, bound on linear velocities
     spin_max: float = 40.0  # rad/s, bound on angular velocities
     contact_force_max_bw: float = 10.0  # bound on every contact force, BW
+    #: fastest extension or retraction of a prismatic leg [m/s] (None: speed_max)
+    leg_extension_rate_max: float | None = None
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
@@ -77,6 +82,10 @@ class ProblemSettings:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.leg_extension_rate_max is not None and not self.leg_extension_rate_max > 0:
+            raise ValueError(
+                f"leg_extension_rate_max must be positive [m/s], got {self.leg_extension_rate_max}"
+            )
         if self.loaded_slip_max is not None and not self.loaded_slip_max > 0:
             raise ValueError(f"loaded_slip_max must be positive [m/s], got {self.loaded_slip_max}")
         if not self.step_factor_min <= self.step_factor_max:
@@ -108,6 +117,15 @@ class ProblemSettings:
     @property
     def rolling(self) -> bool:
         return self.initial_speed_max > 0
+
+    def velocity_bounds(self) -> np.ndarray:
+        """Bound on each generalised velocity [m/s, rad/s]: ``speed_max`` on the
+        coordinates in metres, ``spin_max`` on the angles, and the legs'
+        extension rate where ``leg_extension_rate_max`` is set."""
+        v_hi = np.array([self.speed_max if i in LINEAR_DOFS else self.spin_max for i in range(NQ)])
+        if self.leg_extension_rate_max is not None:
+            v_hi[[8, 10]] = np.minimum(v_hi[[8, 10]], self.leg_extension_rate_max)
+        return v_hi
 
     def replace(self, **changes: Any) -> ProblemSettings:
         return dataclasses.replace(self, **changes)
