@@ -6,6 +6,8 @@ Importing the package registers ``Ollie-v0`` with Gymnasium.
 __version__ = "0.1.0"
 
 #: Steps of an episode over a whole shipped reference (its nodes minus one).
+#: The registration sets no time limit: an episode ends at its reference's
+#: last node, whatever the reference's length.
 REFERENCE_STEPS = 59
 
 
@@ -16,7 +18,6 @@ def _register() -> None:
         register(
             id="Ollie-v0",
             entry_point="ollie_env.env:OllieEnv",
-            max_episode_steps=REFERENCE_STEPS,
         )
 
 

@@ -55,6 +55,7 @@ DEFAULT_REWARD_SCALES: dict[str, float] = {
 #: PD mode: an action of +-1 moves a joint target this far from the reference.
 PD_RANGE_HINGE = 0.5  # rad
 PD_RANGE_LEG = 0.1  # m
+RESET_OPTIONS = frozenset({"node"})  # the keys reset(options=...) takes
 LOOKAHEAD = (1, 3)  # reference steps ahead in the observation
 OBS_SIZE = 50
 CONTACT_TOL = 3e-3  # m: a gap below this counts as touching
@@ -178,9 +179,10 @@ class OllieEnv(gym.Env):
     the board (both feet more than 10 cm off the deck or past its ends, for 5
     steps longer than the reference's longest such stretch), the board pitches
     past 90 deg, or the simulation stops being finite (always). Truncated at the
-    reference's last node; the registration's ``max_episode_steps`` is the
-    shipped references' length (pass ``max_episode_steps`` to ``gym.make`` for a
-    reference of another length). At the episode's end ``info["is_success"]``
+    reference's last node, whatever its length (the registration adds no time
+    limit; pass ``max_episode_steps`` to ``gym.make`` for a shorter one). After
+    the end, ``step()`` raises Gymnasium's ``ResetNeeded`` until ``reset()``.
+    At the episode's end ``info["is_success"]``
     says whether the ollie succeeded (see :mod:`ollie_env.success`; meaningful
     for episodes started at the first node) and ``info["ollie"]`` holds its
     parts.
@@ -207,7 +209,10 @@ class OllieEnv(gym.Env):
     - v0: first version. Its physics (``ENV_SIM_CONFIG``) changed before any
       release: 30, then 20, now 10 solver iterations per substep, and a
       spatial hash instead of Chipmunk's bounding-box tree (for speed; the
-      shipped policies were re-evaluated on each).
+      shipped policies were re-evaluated on each). Also before release: no
+      registered time limit (an episode plays its reference to the end),
+      ``step()`` after the end raises, unknown reset options raise, and the
+      simulator's feet and deck ends touch at the model's contact points.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -347,6 +352,11 @@ class OllieEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start at a reference node; ``options={"node": k}`` picks the node."""
+        unknown = set(options or {}) - RESET_OPTIONS
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}; known: {sorted(RESET_OPTIONS)}"
+            )
         super().reset(seed=seed)
         if options and "node" in options:
             node = int(options["node"])
@@ -374,6 +384,7 @@ class OllieEnv(gym.Env):
                 if name != "board":
                     body.velocity = (body.velocity[0] + push, body.velocity[1])
         self.node = self.start_node = node
+        self._ended = False
         self._off_board_steps = 0
         self._wheel_gaps = []
         self._state = self._read_state()
@@ -383,7 +394,11 @@ class OllieEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.sim is None:
-            raise RuntimeError("call reset() before step()")
+            raise gym.error.ResetNeeded("call reset() before step()")
+        if self._ended:
+            raise gym.error.ResetNeeded(
+                "the episode has ended (terminated or truncated): call reset() before step()"
+            )
         action = np.asarray(action, dtype=float)
         if action.shape != (NU,):
             raise ValueError(f"action must have shape ({NU},), got {action.shape}")
@@ -426,6 +441,7 @@ class OllieEnv(gym.Env):
         if fall is not None:
             info["termination"] = fall
         if terminated or truncated:
+            self._ended = True
             outcome = self._outcome(fell=terminated)
             info["is_success"] = outcome.success
             info["ollie"] = {**vars(outcome), "success": outcome.success}

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_path
+from .model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES
 
 FORMAT_NAME = "ollie-reference"
 FORMAT_VERSION = 1
@@ -129,17 +132,15 @@ class ReferenceMotion:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"reference file not found: {path}")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise ReferenceError(f"{path}: not a readable .npz reference ({exc})") from None
+        arrays = _read_npz(path)
         if "meta" not in arrays:
-            raise ReferenceError(f"{path}: missing array 'meta'")
+            raise ReferenceError(f"{path}: missing array 'meta' (not an {FORMAT_NAME} file?)")
         try:
             meta = json.loads(str(arrays.pop("meta")))
         except json.JSONDecodeError as exc:
             raise ReferenceError(f"{path}: 'meta' is not valid JSON ({exc})") from None
+        if not isinstance(meta, dict):
+            raise ReferenceError(f"{path}: 'meta' must be a JSON object, got {type(meta).__name__}")
         return cls(arrays, meta, str(path))
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -150,6 +151,29 @@ class ReferenceMotion:
         with atomic_path(path) as tmp, tmp.open("wb") as fh:
             np.savez_compressed(fh, **payload)
         return path
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` file, or a :class:`ReferenceError` saying why not."""
+    if path.stat().st_size == 0:
+        raise ReferenceError(f"{path}: the file is empty")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):  # a lone .npy array, not an archive
+                raise ReferenceError(f"{path}: a single array, not an .npz archive of a reference")
+            return {k: data[k] for k in data.files}
+    except ReferenceError:
+        raise
+    except (zipfile.BadZipFile, EOFError, zlib.error) as exc:
+        raise ReferenceError(f"{path}: damaged or truncated .npz archive ({exc})") from None
+    except ValueError as exc:
+        if "pickle" in str(exc):  # object arrays: never loaded (they could run code)
+            raise ReferenceError(
+                f"{path}: holds Python objects, which a reference never does; not a reference"
+            ) from None
+        raise ReferenceError(f"{path}: not a readable .npz reference ({exc})") from None
+    except (OSError, KeyError) as exc:
+        raise ReferenceError(f"{path}: not a readable .npz reference ({exc})") from None
 
 
 def _json_default(value: Any) -> Any:
@@ -213,8 +237,12 @@ def validate(arrays: dict[str, np.ndarray], meta: dict[str, Any], source: str = 
     bad = set(arrays["contact_surface"].tolist()) - set(SURFACES)
     if bad:
         raise ReferenceError(f"{where}unknown contact_surface {sorted(bad)}; use {SURFACES}")
-    if "board" not in arrays["body_names"].tolist():
-        raise ReferenceError(f"{where}body_names must include 'board'")
+    for kind, needed in (("body", BODY_NAMES), ("contact", GROUND_POINTS + FEET)):
+        missing = [n for n in needed if n not in arrays[f"{kind}_names"].tolist()]
+        if missing:
+            raise ReferenceError(f"{where}{kind}_names lacks {missing}")
+    if arrays["q_names"].tolist() != list(Q_NAMES):
+        raise ReferenceError(f"{where}q_names must be {list(Q_NAMES)}")
     k = arrays["impact_nodes"]
     if k.size and (k.min() < 0 or k.max() >= sizes["N"] - 1):
         raise ReferenceError(f"{where}impact_nodes must lie in [0, N-2]")

@@ -36,12 +36,58 @@ def test_env_checkers_pass_without_warnings(manoeuvre, action_mode):
     assert [str(w.message) for w in caught] == []
 
 
-def test_registered_with_the_reference_length():
+def test_registered_without_a_time_limit_the_reference_sets_the_length():
     env = gym.make("Ollie-v0")
-    assert env.spec.max_episode_steps == ollie_env.REFERENCE_STEPS
+    assert env.spec.max_episode_steps is None
     for manoeuvre in MANOEUVRES:
         ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
         assert ref.nodes - 1 == ollie_env.REFERENCE_STEPS
+
+
+def _resampled(ref: ReferenceMotion, nodes: int) -> ReferenceMotion:
+    """The reference on ``nodes`` evenly spaced nodes (every node array interpolated)."""
+    import dataclasses
+
+    times = np.linspace(ref["t"][0], ref["t"][-1], nodes)
+    arrays = dict(ref.arrays)
+    for name, value in ref.arrays.items():
+        if value.ndim and value.shape[0] == ref.nodes and value.dtype.kind == "f":
+            arrays[name] = ref.interpolate(times, name)
+    arrays["impact_nodes"] = np.round(ref["impact_nodes"] * (nodes - 1) / (ref.nodes - 1)).astype(
+        np.int64
+    )
+    return dataclasses.replace(ref, arrays=arrays)
+
+
+def test_a_longer_reference_plays_to_its_end_and_reports_success():
+    ref = _resampled(ReferenceMotion.load(shipped_reference_path("OD")), 80)
+    env = gym.make("Ollie-v0", reference=ref, reference_state_init=False, early_termination=False)
+    env.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        _, _, terminated, truncated, info = env.step(np.zeros(5))
+        steps += 1
+        done = terminated or truncated
+    assert steps == 79 and truncated
+    assert "is_success" in info
+
+
+def test_step_after_the_end_needs_a_reset():
+    env = gym.make("Ollie-v0", reference_state_init=False, early_termination=False)
+    env.reset(seed=0)
+    for _ in range(ollie_env.REFERENCE_STEPS):
+        env.step(np.zeros(5))
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        env.step(np.zeros(5))
+    env.reset(seed=1)
+    env.step(np.zeros(5))  # fine again
+
+
+def test_unknown_reset_options_are_refused():
+    env = gym.make("Ollie-v0")
+    with pytest.raises(ValueError, match="unknown reset option.*nod"):
+        env.reset(seed=0, options={"nod": 3})
+    env.reset(seed=0, options={"node": 3})
 
 
 def rollout(seed: int, actions: np.ndarray, **kwargs):

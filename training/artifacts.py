@@ -18,6 +18,21 @@ EVAL_LOG = "eval_log.csv"
 FINAL_MODEL, FINAL_NORMALISER = "model.zip", "vecnormalize.pkl"
 BEST_MODEL, BEST_NORMALISER = "best_model.zip", "best_vecnormalize.pkl"
 CHECKPOINTS = "checkpoints"
+TRAINING_TIME = "training_time.txt"
+TENSORBOARD = "tb"
+#: everything a training run writes into its folder (what --overwrite removes)
+RUN_FILES = (
+    CONFIG_FILE,
+    COMMAND_FILE,
+    EVAL_LOG,
+    FINAL_MODEL,
+    FINAL_NORMALISER,
+    BEST_MODEL,
+    BEST_NORMALISER,
+    CHECKPOINTS,
+    TRAINING_TIME,
+    TENSORBOARD,
+)
 
 
 def normaliser_path_for(model_path: Path) -> Path:

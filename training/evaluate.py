@@ -37,7 +37,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
     parser.add_argument("--video", type=Path, help="GIF or MP4 of the median-return episode")
-    parser.add_argument("--out", type=Path, help="JSON results (default: MODEL.eval.json)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        help="JSON results (default: MODEL.eval.json beside a run's model; for a shipped "
+        "policy, FOLDER_MODEL.eval.json in the current folder)",
+    )
     parser.add_argument("--baseline", action="store_true", help="also evaluate the zero action")
     return parser.parse_args(argv)
 
@@ -89,6 +94,16 @@ def write_video(path: Path, policy: Policy, kwargs: dict[str, Any], seed: int) -
             iio.imwrite(tmp, record.frames, fps=25, codec="libx264", macro_block_size=8)
 
 
+def default_output(model: Path) -> Path:
+    """Where the JSON goes without ``--out``: beside a model in a run folder, but for a
+    model shipped inside the installed package, into the current folder."""
+    package = Path(__file__).resolve().parent
+    model = Path(model)
+    if package in model.resolve().parents:
+        return Path.cwd() / f"{model.parent.name}_{model.stem}.eval.json"
+    return model.with_suffix(".eval.json")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.episodes < 1:
@@ -116,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         _, base = evaluate_policy(lambda obs: np.zeros(5), kwargs, args.episodes, args.seed)
         print(format_summary("baseline", base))
         result["zero_action_baseline"] = base
-    out = args.out or args.model.with_suffix(".eval.json")
+    out = args.out or default_output(args.model)
     write_text_atomic(out, json.dumps(result, indent=2))
     print(f"wrote {out}")
     if args.video is not None:

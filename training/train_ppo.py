@@ -26,6 +26,9 @@ from .artifacts import (
     CONFIG_FILE,
     FINAL_MODEL,
     FINAL_NORMALISER,
+    RUN_FILES,
+    TENSORBOARD,
+    TRAINING_TIME,
     normaliser_path_for,
 )
 from .config import ConfigError, env_kwargs, load_config
@@ -115,6 +118,10 @@ def train(args: argparse.Namespace) -> Path:
                 f"run.timesteps) is the total to reach, {config['run']['timesteps']}: "
                 "ask for more"
             )
+    if args.overwrite and args.resume is None and out.is_dir():
+        removed = clear_run_folder(out)
+        if removed:
+            print(f"--overwrite: removed the earlier run's {', '.join(removed)} from {out}")
     out.mkdir(parents=True, exist_ok=True)
     (out / CONFIG_FILE).write_text(yaml.safe_dump(config, sort_keys=False))
     with (out / COMMAND_FILE).open("a") as f:
@@ -135,7 +142,7 @@ def train(args: argparse.Namespace) -> Path:
             policy_kwargs=config["policy"],
             seed=args.seed,
             device="cpu",
-            tensorboard_log=str(out / "tb"),
+            tensorboard_log=str(out / TENSORBOARD),
             verbose=0,
             **config["ppo"],
         )
@@ -163,19 +170,30 @@ def train(args: argparse.Namespace) -> Path:
         f"with {n_envs} envs; run folder {out}",
         flush=True,
     )
-    model.learn(
-        # SB3 counts a resumed run's steps on top of the checkpoint's
-        total_timesteps=int(run["timesteps"]) - model.num_timesteps,
-        callback=callbacks,
-        progress_bar=not args.no_progress,
-        reset_num_timesteps=args.resume is None,
-        tb_log_name="ppo",
-    )
+    try:
+        model.learn(
+            # SB3 counts a resumed run's steps on top of the checkpoint's
+            total_timesteps=int(run["timesteps"]) - model.num_timesteps,
+            callback=callbacks,
+            progress_bar=not args.no_progress,
+            reset_num_timesteps=args.resume is None,
+            tb_log_name="ppo",
+        )
+    except KeyboardInterrupt:
+        venv.close()
+        last = latest_checkpoint(out)
+        resume = f"; continue with --resume {last}" if last else ""
+        print(
+            f"\ninterrupted at {model.num_timesteps} steps; the run's checkpoints are in "
+            f"{out / CHECKPOINTS}{resume}",
+            file=sys.stderr,
+        )
+        raise
     model.save(out / FINAL_MODEL)
     venv.save(str(out / FINAL_NORMALISER))
     venv.close()
     wall = time.perf_counter() - start
-    with (out / "training_time.txt").open("a") as f:
+    with (out / TRAINING_TIME).open("a") as f:
         f.write(f"{model.num_timesteps} steps in {wall:.0f} s\n")
     print(f"done: {model.num_timesteps} steps in {wall / 60:.1f} min; wrote {out}", flush=True)
     return out
@@ -189,6 +207,32 @@ def _checkpoint_steps(path: Path) -> int:
     return int(data["num_timesteps"])
 
 
+def clear_run_folder(out: Path) -> list[str]:
+    """Remove what an earlier run wrote into ``out`` (its own files only); their names."""
+    import shutil
+
+    removed = []
+    for name in RUN_FILES:
+        path = out / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
+        else:
+            continue
+        removed.append(name)
+    return removed
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    """The run's checkpoint with the most steps, if any."""
+    found = sorted(
+        (out / CHECKPOINTS).glob("*_steps.zip"),
+        key=lambda p: int(p.stem.rsplit("_", 2)[-2]),
+    )
+    return found[-1] if found else None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -196,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, FileExistsError, FileNotFoundError, KeyError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130
     return 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -12,6 +13,8 @@ from ollie_env import metrics
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
 
+from .interrupt import Interrupted, handle_stop_signals
+from .outputs import check_writable
 from .settings import IMPACT_MAPS, MANOEUVRES, build_settings, load_config_file
 
 
@@ -53,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
     solve.add_argument("--figures", type=Path, help="also write figures to this folder")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
+    solve.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="solve even a problem estimated to need over half of the machine's memory",
+    )
 
     audit_cmd = sub.add_parser("audit", help="re-check reference files against the model")
     audit_cmd.add_argument("references", nargs="+", type=Path)
@@ -106,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {message}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\n{args.command}: interrupted", file=sys.stderr)
+        return 130
     return 1
 
 
@@ -126,12 +137,25 @@ def cmd_solve(args: argparse.Namespace) -> int:
         overrides["impact"] = args.impact
     params, settings = build_settings(args.manoeuvre, overrides)
     printer = None if args.quiet else print
-    if args.warm_start:
-        guess = guess_from_reference(ReferenceMotion.load(args.warm_start), params, settings)
-        # the staged scheme, its contact schedule read off the earlier solution
-        result = solve(params, settings, guess=guess, printer=printer)
-    else:
-        result = solve_cold(params, settings, seed=args.seed, printer=printer)
+    _check_memory(settings, args.allow_large)
+    check_writable(args.out, "--out")
+    if args.figures:
+        check_writable(args.figures / "probe", "--figures")
+    warm = ReferenceMotion.load(args.warm_start) if args.warm_start else None
+    try:
+        with handle_stop_signals():
+            if warm is not None:
+                guess = guess_from_reference(warm, params, settings)
+                # the staged scheme, its contact schedule read off the earlier solution
+                result = solve(params, settings, guess=guess, printer=printer)
+            else:
+                result = solve_cold(params, settings, seed=args.seed, printer=printer)
+    except Interrupted as stop:
+        print(f"\n{settings.manoeuvre}: {stop}; nothing written", file=sys.stderr)
+        return stop.exit_code
+    except KeyboardInterrupt:
+        print(f"\n{settings.manoeuvre}: interrupted; nothing written", file=sys.stderr)
+        return 130
     ref = solution_reference(
         params,
         settings,
@@ -175,6 +199,22 @@ def cmd_solve(args: argparse.Namespace) -> int:
         for path in write_figures(ref, args.figures, animation=True):
             print(f"wrote {path}")
     return 0
+
+
+def _check_memory(settings, allow_large: bool) -> None:
+    """Refuse a problem whose estimated memory is over half of what the machine has."""
+    from .settings import estimated_memory_gb
+
+    need = estimated_memory_gb(settings)
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 1e9
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return
+    if need > 0.5 * have and not allow_large:
+        raise ValueError(
+            f"{settings.nodes} nodes need about {need:.1f} GB, over half of this machine's "
+            f"{have:.1f} GB; use fewer nodes, or --allow-large to try anyway"
+        )
 
 
 def cmd_audit(args: argparse.Namespace) -> int:
@@ -240,6 +280,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
     start = time.perf_counter()
+    check_writable(args.out / "summary.md", "--out")
     refs = [ReferenceMotion.load(p) for p in args.references]
     written = write_report(refs, args.out, animation=not args.no_animation)
     for path in written:

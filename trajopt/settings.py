@@ -21,6 +21,7 @@ import numpy as np
 from ollie_env.model import NQ, SkaterParams
 from ollie_env.reference import MANOEUVRES
 
+NODES_MAX = 2000  # the most nodes a problem may have
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
 IMPACT_MAPS = ("system", "board", "paper")
 #: earlier names of the impact maps, still accepted
@@ -70,8 +71,12 @@ class ProblemSettings:
             object.__setattr__(self, "impact", IMPACT_ALIASES[self.impact])
         if self.impact not in IMPACT_MAPS:
             raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
-        if self.nodes < 10:
-            raise ValueError(f"nodes must be at least 10, got {self.nodes}")
+        if not 10 <= self.nodes <= NODES_MAX:
+            raise ValueError(f"nodes must lie in [10, {NODES_MAX}], got {self.nodes}")
+        if not 0 < self.master_step <= 0.05:
+            raise ValueError(f"master_step must lie in (0, 0.05] s, got {self.master_step}")
+        if not self.step_factor_max <= 3.0:
+            raise ValueError(f"step_factor_max must be at most 3, got {self.step_factor_max}")
         for name in (
             "master_step",
             "step_factor_min",
@@ -186,31 +191,73 @@ def _parse_value(key: str, text: Any, kind: Any) -> Any:
         raise ValueError(f"{key}: cannot read {text!r} as {kind}") from None
 
 
+CONFIG_TABLES = ("model", "problem")
+
+
 def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read overrides from a TOML (``.toml``) or YAML (``.yaml``/``.yml``) file."""
+    """Read overrides from a TOML (``.toml``) or YAML (``.yaml``/``.yml``) file.
+
+    Keys sit at the top level or in ``[model]`` and ``[problem]`` tables. A
+    malformed file, another table or an unknown key raises ``ValueError``
+    naming the file, the line and the key.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"config file not found: {path}")
+    text = path.read_text(errors="replace")
     if path.suffix == ".toml":
         import tomllib
 
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML: {exc}") from None
     elif path.suffix in (".yaml", ".yml"):
         import yaml
 
-        data = yaml.safe_load(path.read_text()) or {}
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ValueError(f"{path}: not valid YAML{where}: {problem}") from None
     else:
         raise ValueError(f"config file must be .toml, .yaml or .yml, got {path.name}")
     if not isinstance(data, dict):
         raise ValueError(f"config file {path} must hold a table of key = value")
+    known = {f.name for f in fields(SkaterParams)} | {f.name for f in fields(ProblemSettings)}
+    known.add("rider_mass")
     flat: dict[str, Any] = {}
     for key, value in data.items():
-        if isinstance(value, dict):  # allow [model] / [problem] sections
-            flat.update(value)
+        if isinstance(value, dict):
+            if key not in CONFIG_TABLES:
+                raise ValueError(
+                    f"{path}, line {_line_of(text, key)}: unknown table [{key}]; "
+                    f"use {' or '.join(f'[{t}]' for t in CONFIG_TABLES)}, or none"
+                )
+            items = value.items()
         else:
-            flat[key] = value
+            items = [(key, value)]
+        for name, item in items:
+            if name not in known:
+                raise ValueError(
+                    f"{path}, line {_line_of(text, name)}: unknown key {name!r} (see "
+                    "`python -m trajopt solve SO --set nope=1` for the list)"
+                )
+            flat[name] = item
     return flat
+
+
+def _line_of(text: str, key: str) -> int | str:
+    """The first line of ``text`` that defines ``key`` (1-based), or '?'."""
+    import re
+
+    pattern = re.compile(rf"^\s*\[?\s*{re.escape(key)}\s*(\]|=|:)")
+    for number, line in enumerate(text.splitlines(), start=1):
+        if pattern.match(line):
+            return number
+    return "?"
 
 
 def build_settings(
@@ -253,6 +300,12 @@ def build_settings(
         raise ValueError(str(exc)) from None
     check_course(params, settings)
     return params, settings
+
+
+def estimated_memory_gb(s: ProblemSettings) -> float:
+    """Rough peak memory of a solve [GB]: building the NLP takes about 1.2 MB a
+    node (measured at 60 and 180 nodes); IPOPT and MUMPS about as much again."""
+    return 0.15 + 0.003 * s.nodes
 
 
 def scale_rider_mass(params: SkaterParams, rider_mass: float) -> SkaterParams:

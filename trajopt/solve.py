@@ -22,6 +22,7 @@ from ollie_env.ground import Ground
 from ollie_env.model import SkaterParams
 
 from .guess import initial_guess
+from .interrupt import STOP
 from .problem import OllieProblem, transcribe
 from .schedule import ContactSchedule, schedule_from_guess
 from .settings import ProblemSettings
@@ -123,6 +124,7 @@ class _Progress(ca.Callback):
         self.iteration = 0
         self.aborted = False
         self.peak_jp = 0.0  # the largest J_P seen (where it is watched)
+        self.seen_jp = False  # whether J_P was evaluated at all
         self.label = ""
         self.construct(name, {})
 
@@ -151,6 +153,9 @@ class _Progress(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
+        if STOP.requested:  # Ctrl-C or SIGTERM: end IPOPT at this iteration
+            self.iteration += 1
+            return [1]
         report = self.printer is not None and self.iteration % self.every == 0
         watch = np.isfinite(self.abort_jp)
         stop = 0
@@ -158,6 +163,7 @@ class _Progress(ca.Callback):
             d = dict(zip(ca.nlpsol_out(), arg))
             jp = float(self.jp(d["x"]))
             self.peak_jp = max(self.peak_jp, jp)
+            self.seen_jp = True
             if watch and jp > self.abort_jp:
                 self.aborted, stop = True, 1
             if report or stop:
@@ -359,9 +365,11 @@ def solve(
     iterations even from SO's own 60-node reference).
     """
     start = time.perf_counter()
+    STOP.check("setup")
     guess = guess if guess is not None else initial_guess(params, settings)
     schedule_guess = schedule_guess if schedule_guess is not None else guess
     full = _compile(transcribe(params, settings))
+    STOP.check("setup (building the NLP)")
     # the stages' variants by mode ("unscheduled", "smooth", "coulomb"): bounds only
     bounds = {"unscheduled": _Bounds.of(full.prob)}
     x0 = full.prob.variables.pack(guess)
@@ -400,22 +408,22 @@ def solve(
             )
         )
         label = f"stage {i + 1} ({kind})"
-        callback = None
-        if printer is not None or np.isfinite(stage.abort_jp):
-            callback = _Progress(
-                "progress",
-                x0.size,
-                b.lbg.size,
-                0,
-                full.jp,
-                b.lbg,
-                b.ubg,
-                printer,
-                progress_every,
-                stage.abort_jp,
-            )
-            callback.label = label
-            opts["iteration_callback"] = callback
+        STOP.check(f"{label}, before it started")
+        # every stage has the callback: it also ends IPOPT when a stop is asked for
+        callback = _Progress(
+            "progress",
+            x0.size,
+            b.lbg.size,
+            0,
+            full.jp,
+            b.lbg,
+            b.ubg,
+            printer,
+            progress_every,
+            stage.abort_jp,
+        )
+        callback.label = label
+        opts["iteration_callback"] = callback
         solver = full.solver(opts)
         kwargs = {
             "x0": np.clip(x0, b.lbx, b.ubx),
@@ -430,6 +438,7 @@ def solve(
             kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
         t0 = time.perf_counter()
         sol = solver(**kwargs)
+        STOP.check(f"{label}, at iteration {callback.iteration}")
         stats = solver.stats()
         x_new = np.asarray(sol["x"]).ravel()
         if stage.scheduled:
@@ -440,7 +449,7 @@ def solve(
                 timing[key] = timing.get(key, 0.0) + value
         jp = float(full.jp(x_new))
         status = stats["return_status"]
-        if callback is not None and callback.aborted:
+        if callback.aborted:
             status = f"Diverged (J_P above {stage.abort_jp:g}; stage abandoned)"
         stage_log.append(
             {
@@ -449,8 +458,8 @@ def solve(
                 "iterations": stats["iter_count"],
                 "J_P": jp,
                 # the largest J_P the callback saw: at every iteration of a stage
-                # that can be abandoned, else at the printed ones (None: no callback)
-                "peak_J_P": callback.peak_jp if callback is not None else None,
+                # that can be abandoned, else at the printed ones (None: none seen)
+                "peak_J_P": callback.peak_jp if callback.seen_jp else None,
                 "tol": stage.tol,
                 "max_iter": stage.max_iter,
                 "wall_time": time.perf_counter() - t0,
