@@ -174,3 +174,37 @@ def _foot_force(p, q, j, force):
     jac = np.asarray(ca.Function("j", [qs], [ca.jacobian(foot, qs)])(q))
     point = np.asarray(ca.Function("f", [qs], [foot])(q)).ravel()
     return jac.T @ force - _board_force(q, point, force)
+
+
+def test_the_nlp_impact_rows_vanish_at_the_exact_impact_of_the_guess():
+    """The NLP's impact block and the exact LCP solver state the same law."""
+    import casadi as ca
+
+    from trajopt.guess import initial_guess
+    from trajopt.problem import transcribe
+    from trajopt.settings import build_settings
+
+    p, s = build_settings("SO", {})
+    prob = transcribe(p, s)
+    guess = initial_guess(p, s)  # its impact variables: model_impact at the guess's strike
+    x = prob.variables.pack(guess)
+    names = ("impact_momentum", "impact_tail", "impact_slip_split")
+    rows = [expr for name, expr, _, _ in prob.constraints.groups if name in names]
+    value = ca.Function("rows", [prob.variables.vector()], [ca.vertcat(*rows)])(x)
+    assert np.abs(np.asarray(value)).max() < 1e-9
+    products = ca.Function("p", [prob.variables.vector()], [prob.products["impact"]])(x)
+    assert np.abs(np.asarray(products)).max() < 1e-6
+
+
+@pytest.mark.parametrize("impact", ["system", "board", "paper"])
+def test_every_impact_map_transcribes_with_the_same_derived_arrays(impact):
+    from trajopt.guess import initial_guess
+    from trajopt.problem import transcribe
+    from trajopt.settings import build_settings
+
+    p, s = build_settings("SO", {"impact": impact})
+    prob = transcribe(p, s)
+    assert ("acc_pop" in prob.variables) == (impact == "paper")
+    values = prob.with_derived(prob.variables.unpack(prob.variables.pack(initial_guess(p, s))))
+    for name, shape in (("impact_dq", (11, 1)), ("impact_normal", (5, 1))):
+        assert values[name].shape == shape and np.all(np.isfinite(values[name]))

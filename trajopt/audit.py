@@ -72,8 +72,9 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     # the smooth step of an impact node starts from the velocity after the
     # impact (files without impact arrays: the old order, impact after the step)
     has_arrays = "impact_dq" in ref.arrays
+    kind = settings.get("impact", "board")
     dq_step = dq.copy()
-    if has_arrays:
+    if has_arrays and kind != "paper":
         for i, k in enumerate(impacts):
             dq_step[k] = ref["impact_dq"][i, 1]
     feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet
@@ -87,9 +88,8 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * dq[1:]).max()
     vel_step = dq[1:] - dq_step[:-1] - dt[:, None] * ddq[:-1]
     impact = {"impact": 0.0, "impact_restitution": 0.0, "impact_energy": 0.0, "impact_rules": 0.0}
-    kind = settings.get("impact", "board")
     for i, k in enumerate(impacts):
-        if not has_arrays:  # an older file: the board-only or paper map after the step
+        if not has_arrays or kind == "paper":  # the map after the step (older files too)
             before = dq[k] + dt[k] * ddq[k]
             expected = _impact_after(p, q[k], dq[k], before, kind)
             impact["impact"] = max(impact["impact"], float(np.abs(dq[k + 1] - expected).max()))

@@ -73,11 +73,12 @@ def reference_from_values(
     impact_nodes = np.array([] if s.pop_node is None else [s.pop_node], dtype=np.int64)
     impacts = {}
     if s.pop_node is not None:
-        impacts = impact_arrays(p, q[s.pop_node], dq[s.pop_node], ddq[s.pop_node], values)
-        # the smooth step of the impact node starts from the velocity after the
-        # impact: its body accelerations are those of that velocity
-        k["acc"][s.pop_node] = impacts.pop("_acc")
-        k["alpha"][s.pop_node] = impacts.pop("_alpha")
+        impacts = impact_arrays(p, q[s.pop_node], ddq[s.pop_node], values)
+        step_acc, step_alpha = impacts.pop("_acc"), impacts.pop("_alpha")
+        if s.impact != "paper":
+            # the smooth step of the impact node starts from the velocity after
+            # the impact: its body accelerations are those of that velocity
+            k["acc"][s.pop_node], k["alpha"][s.pop_node] = step_acc, step_alpha
 
     u = values["u"].T.copy()
     u *= bw  # torques in BW*m -> N*m and forces in BW -> N
@@ -123,7 +124,7 @@ def reference_from_values(
 
 
 def impact_arrays(
-    p: SkaterParams, q_k: np.ndarray, dq_k: np.ndarray, ddq_k: np.ndarray, values: dict
+    p: SkaterParams, q_k: np.ndarray, ddq_k: np.ndarray, values: dict
 ) -> dict[str, np.ndarray]:
     """The impact's arrays (one impact, K = 1) from the derived ``impact_*`` blocks.
 
@@ -133,7 +134,7 @@ def impact_arrays(
     Also ``_acc`` and ``_alpha``: the bodies' accelerations of the smooth step
     that follows, at the velocity after the impact.
     """
-    after = np.ravel(values["impact_dq"])
+    before, after = np.ravel(values["impact_dq_before"]), np.ravel(values["impact_dq"])
     normal = np.ravel(values["impact_normal"])  # IMPACT_CONTACTS order
     tangential = np.ravel(values["impact_tangential"])
     e_s, n_s = (a[0] for a in kin.deck_axes_numeric(np.array([q_k[2]])))
@@ -144,11 +145,11 @@ def impact_arrays(
             impulse[j] = tangential[row - FOOT_ROWS[0]] * e_s + normal[row] * n_s
         else:
             impulse[j, 1] = normal[row]
-    before_k = kin.evaluate(p, q_k, dq_k)
+    before_k = kin.evaluate(p, q_k, before)
     after_k = kin.evaluate(p, q_k, after, ddq_k)
     return {
         "impact_impulse": impulse[None],
-        "impact_dq": np.stack([dq_k, after])[None],
+        "impact_dq": np.stack([before, after])[None],
         "impact_body_vel": np.stack([before_k["vel"][0], after_k["vel"][0]])[None],
         "impact_body_omega": np.stack([before_k["omega"][0], after_k["omega"][0]])[None],
         "_acc": after_k["acc"][0],

@@ -179,6 +179,8 @@ def initial_guess(
     if s.pop_node is not None:
         k = s.pop_node
         guess.update(impact_guess(s, p, q[k], dq[k]))
+        if s.impact == "paper":  # the paper's order: node k's acceleration is a variable
+            guess["acc_pop"] = ((dq[k + 1] - dq[k]) / dt[k] / p.gravity)[:, None]
     if s.has_step:
         gx = board[:, 0][None, :] + np.array([[-0.225], [0.225], [-0.4], [0.4]])
         rel = gx - s.step_edge_x

@@ -16,7 +16,8 @@ Three maps (``ProblemSettings.impact``):
   complementarity products (always penalised: no schedule fixes them).
 - ``"board"``: the board alone, frictionless Newton restitution at the tail
   through the board's mass matrix (the rider's velocities do not change).
-- ``"paper"``: the paper's eq. 7 (only the board's vertical velocity changes).
+- ``"paper"``: the paper's eq. 7 (only the board's vertical velocity changes),
+  in the paper's order: after node k's smooth step (see :func:`add_impact`).
 
 Impulses are variables in BW x master step (``N s / (BW * master_step)``), of
 order one. Every map adds the same derived quantities, so the export does not
@@ -42,6 +43,7 @@ from .impact import FOOT_ROWS, TAIL_ROW, contact_rows, restitutions
 if TYPE_CHECKING:
     from .problem import OllieProblem
 
+ACC_MAX_G = 200.0  # bound on the paper map's pop-node acceleration [g]
 IMPULSE_MAX = 50.0  # bound on each impulse variable [BW x master step]
 #: normal rows that are inelastic (all but the tail)
 INELASTIC_ROWS = [i for i in range(5) if i != TAIL_ROW]
@@ -52,17 +54,32 @@ def impulse_unit(prob: OllieProblem) -> float:
     return prob.params.body_weight * prob.settings.master_step
 
 
-def add_impact(prob: OllieProblem, q_k, dq_k, ground_gap_k, above_k, dt_k) -> ca.MX:
-    """Add the tail strike's impact map at the pop node; returns ``dq+`` (NQ, 1).
+def add_impact(
+    prob: OllieProblem, q_k, dq_k, dq_next, ground_gap_k, above_k, dt_k
+) -> tuple[ca.MX, ca.MX | None]:
+    """Add the tail strike's impact map at the pop node.
 
-    ``ground_gap_k`` (3, 1): gaps of the back wheel, front wheel and tail at
-    the pop node [m]; ``above_k`` (2, 1): the feet's height above the deck [m];
-    ``dt_k``: the pop node's step [s].
+    ``dq_next``: the next node's velocity; ``ground_gap_k`` (3, 1): gaps of the
+    back wheel, front wheel and tail at the pop node [m]; ``above_k`` (2, 1):
+    the feet's height above the deck [m]; ``dt_k``: the pop node's step [s].
+    Returns the velocity node k's smooth step starts from and, where the map
+    sets it, node k's acceleration [g] (None: the velocity step from there).
+
+    The ``"paper"`` map keeps the paper's order, the smooth step first: with
+    eq. 7 the tail's velocity does not reverse, so applied at the strike
+    instant it would carry the tail into the ground. There node k's
+    acceleration is a variable, the map acts on ``dq[k] + dt[k] ddq[k]`` and
+    gives ``dq[k+1]``.
     """
     p, s = prob.params, prob.settings
     rows = contact_rows(p)(q_k)
     jn, jt = rows[1], rows[2]
-    v_tail_before = ca.mtimes(jn[TAIL_ROW, :], dq_k)
+    acc_k = None
+    before = dq_k
+    if s.impact == "paper":
+        acc_k = prob.variables.add("acc_pop", NQ, 1, -ACC_MAX_G, ACC_MAX_G)
+        before = dq_k + dt_k * acc_k * p.gravity
+    v_tail_before = ca.mtimes(jn[TAIL_ROW, :], before)
     prob.constraints.add("tail_approaches", v_tail_before, -np.inf, 0.0)
     if s.impact == "system":
         after, normal, tangential = _system(prob, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k)
@@ -70,13 +87,15 @@ def add_impact(prob: OllieProblem, q_k, dq_k, ground_gap_k, above_k, dt_k) -> ca
         after, normal = _board_only(prob, dq_k, jn)
         tangential = ca.MX.zeros(2, 1)
     else:
-        after, normal = _paper(prob, dq_k, v_tail_before)
+        after, normal = _paper(prob, before, v_tail_before)
         tangential = ca.MX.zeros(2, 1)
+        prob.constraints.equal("impact_map", dq_next - after)
+    prob.derived["impact_dq_before"] = before
     prob.derived["impact_dq"] = after
     prob.derived["impact_normal"] = normal
     prob.derived["impact_tangential"] = tangential
     prob.extra_outputs["tail_impulse"] = normal[TAIL_ROW]
-    return after
+    return (dq_k, acc_k) if acc_k is not None else (after, None)
 
 
 def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):

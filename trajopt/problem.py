@@ -77,18 +77,21 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
     return NodeFunctions(eom, geometry)
 
 
-def node_accelerations(dq, dt, gravity: float, pop_node: int | None, dq_after=None):
+def node_accelerations(dq, dt, gravity: float, pop_node: int | None, dq_after=None, acc_pop=None):
     """Generalised acceleration of every node's smooth step [g], (NQ, N).
 
     Semi-implicit Euler's velocity step ``(dq[n+1] - dq[n]) / dt[n]``, except at
     the tail-pop node, whose step starts from the impact map's velocity
-    ``dq_after`` (NQ, 1): there it is ``(dq[k+1] - dq_after) / dt[k]``. The last
+    ``dq_after`` (NQ, 1): there it is ``(dq[k+1] - dq_after) / dt[k]``, or
+    ``acc_pop`` where the impact map makes it a variable (the paper's). The last
     node's is zero: the rider ends still, the contacts carrying the weight.
     ``dt`` is (1, N-1) [s]; numbers: :meth:`OllieProblem.with_derived`.
     """
     steps = (dq[:, 1:] - dq[:, :-1]) / (ca.repmat(dt, NQ, 1) * gravity)
     columns = [steps[:, n] for n in range(steps.shape[1])]
-    if pop_node is not None:
+    if acc_pop is not None:
+        columns[pop_node] = acc_pop
+    elif pop_node is not None:
         columns[pop_node] = (dq[:, pop_node + 1] - dq_after) / (dt[0, pop_node] * gravity)
     return ca.horzcat(*columns, ca.DM.zeros(NQ, 1))
 
@@ -218,15 +221,17 @@ def transcribe(
     # ---------------- dynamics ----------------
     # the tail strike: impact first (at the strike instant, velocity dq[k]),
     # then node k's smooth step from the velocity after it
-    after = None
+    start, acc_k = None, None
     dq_eom = dq
     if k is not None:
-        after = add_impact(prob, q[:, k], dq[:, k], gap[:3, k], above[:, k], dt[0, k])
-        dq_eom = ca.horzcat(dq[:, :k], after, dq[:, k + 1 :])
+        start, acc_k = add_impact(
+            prob, q[:, k], dq[:, k], dq[:, k + 1], gap[:3, k], above[:, k], dt[0, k]
+        )
+        dq_eom = ca.horzcat(dq[:, :k], start, dq[:, k + 1 :])
     eom = fn.eom.map(N)
     tangential = fric_pos - fric_neg
     g = p.gravity
-    acc = node_accelerations(dq, dt, g, k, after)
+    acc = node_accelerations(dq, dt, g, k, start, acc_k)
     prob.derived["acc"] = acc
     C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in))
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]

@@ -53,6 +53,9 @@ def guess_from_reference(
     if s.pop_node is not None:
         k = s.pop_node
         guess.update(impact_guess(s, p, q[k], dq[k]))
+        if s.impact == "paper":
+            ddq = ref.interpolate(times[k : k + 1], "ddq") * rate[k] ** 2
+            guess["acc_pop"] = ddq.T / p.gravity
     if "joint_stop_force" in ref.arrays:
         stops = ref.interpolate(times, "joint_stop_force") / bw
         guess["stop_out"] = np.maximum(stops, 0).T
