@@ -106,130 +106,126 @@ def solve_impact(
     the cone, opposing the slip after). Among the consistent mode
     combinations the one with the least kinetic energy after is returned.
     """
-    mass, jn, jt = (np.atleast_2d(np.asarray(a, float)) for a in (mass, jn, jt))
-    v0 = np.asarray(dq_before, float)
-    c, f = jn.shape[0], jt.shape[0]
-    first_foot = c - f
-    closed_idx = [i for i in range(c) if closed[i]]
-    approach = jn @ v0
-    target = -np.asarray(restitution, float) * approach
-    m_inv = np.linalg.inv(mass)
+    lcp = _ImpactLcp.of(mass, jn, jt, dq_before, closed, restitution, mu, tol)
     best: ImpactSolution | None = None
     best_energy = np.inf
+    closed_idx = [i for i in range(lcp.jn.shape[0]) if closed[i]]
     for pattern in itertools.product((False, True), repeat=len(closed_idx)):
         active = [i for i, on in zip(closed_idx, pattern) if on]
-        feet = [i for i in active if i >= first_foot]
+        feet = [i for i in active if i >= lcp.first_foot]
         for friction in itertools.product(("stick", 1.0, -1.0), repeat=len(feet)):
-            sol = _solve_modes(m_inv, jn, jt, v0, target, active, feet, friction, mu, first_foot)
-            if sol is None:
+            modes = _Modes(active, dict(zip(feet, friction)))
+            sol = lcp.solve(modes)
+            if sol is None or not lcp.consistent(sol, modes):
                 continue
-            dq_after, normal, tangential = sol
-            if not _consistent(
-                jn,
-                jt,
-                dq_after,
-                target,
-                normal,
-                tangential,
-                closed,
-                active,
-                feet,
-                friction,
-                mu,
-                first_foot,
-                tol,
-            ):
-                continue
-            energy = 0.5 * dq_after @ mass @ dq_after
+            energy = 0.5 * sol.dq_after @ lcp.mass @ sol.dq_after
             if energy < best_energy - tol:
-                modes = []
-                for i in range(c):
-                    if not closed[i]:
-                        modes.append("open")
-                    elif i not in active:
-                        modes.append("separates")
-                    elif i in feet:
-                        modes.append("stick" if friction[feet.index(i)] == "stick" else "slide")
-                    else:
-                        modes.append("active")
-                best = ImpactSolution(dq_after, normal, tangential, tuple(modes))
-                best_energy = energy
+                best, best_energy = sol, energy
     if best is None:
         raise ValueError("the impact has no consistent solution")
     return best
 
 
-def _solve_modes(m_inv, jn, jt, v0, target, active, feet, friction, mu, first_foot):
-    """The impulses of one mode combination from its equalities (None where singular)."""
-    rows, columns, rhs = [], [], []
-    # unknown impulses: the active normals, then the sticking feet's friction
-    sticking = [i for i, fr in zip(feet, friction) if fr == "stick"]
-    sliding = {i: fr for i, fr in zip(feet, friction) if fr != "stick"}
-    for i in active:
-        direction = jn[i].copy()
-        if i in sliding:  # friction -sign(slip) mu L_n rides on the normal impulse
-            direction = direction - sliding[i] * mu * jt[i - first_foot]
-        columns.append(direction)
-        rows.append(jn[i])
-        rhs.append(target[i] - jn[i] @ v0)
-    for i in sticking:
-        columns.append(jt[i - first_foot])
-        rows.append(jt[i - first_foot])
-        rhs.append(-jt[i - first_foot] @ v0)
-    if not rows:
-        return v0.copy(), np.zeros(jn.shape[0]), np.zeros(jt.shape[0])
-    a, b = np.array(rows), np.array(columns)  # velocity rows, impulse directions
-    delassus = a @ m_inv @ b.T
-    try:
-        impulses = np.linalg.solve(delassus, np.array(rhs))
-    except np.linalg.LinAlgError:
-        return None
-    dq_after = v0 + m_inv @ b.T @ impulses
-    normal = np.zeros(jn.shape[0])
-    tangential = np.zeros(jt.shape[0])
-    for value, i in zip(impulses, active):
-        normal[i] = value
-        if i in sliding:
-            tangential[i - first_foot] = -sliding[i] * mu * value
-    for value, i in zip(impulses[len(active) :], sticking):
-        tangential[i - first_foot] = value
-    return dq_after, normal, tangential
+@dataclass(frozen=True)
+class _Modes:
+    """One guess of the contact modes: the active contacts, and each active foot's
+    friction: "stick", or the sign of its slip after the impact (+1.0 or -1.0)."""
+
+    active: list[int]
+    friction: dict[int, str | float]
+
+    def name(self, i: int, closed: bool) -> str:
+        if not closed:
+            return "open"
+        if i not in self.active:
+            return "separates"
+        if i in self.friction:
+            return "stick" if self.friction[i] == "stick" else "slide"
+        return "active"
 
 
-def _consistent(
-    jn,
-    jt,
-    dq_after,
-    target,
-    normal,
-    tangential,
-    closed,
-    active,
-    feet,
-    friction,
-    mu,
-    first_foot,
-    tol,
-) -> bool:
-    """Does a mode combination's solution satisfy its inequalities?"""
-    vn = jn @ dq_after
-    scale = 1.0 + np.abs(target).max(initial=0.0)
-    for i in range(jn.shape[0]):
-        if not closed[i]:
-            continue
-        if i in active:
-            if normal[i] < -tol * scale:
+@dataclass(frozen=True)
+class _ImpactLcp:
+    """The impact's data: rows, velocity before, target normal velocities after."""
+
+    mass: np.ndarray
+    m_inv: np.ndarray
+    jn: np.ndarray
+    jt: np.ndarray
+    v0: np.ndarray
+    target: np.ndarray  # normal velocity after where active: -e times before
+    closed: np.ndarray
+    mu: float
+    tol: float
+
+    @classmethod
+    def of(cls, mass, jn, jt, dq_before, closed, restitution, mu, tol) -> _ImpactLcp:
+        mass, jn, jt = (np.atleast_2d(np.asarray(a, float)) for a in (mass, jn, jt))
+        v0 = np.asarray(dq_before, float)
+        target = -np.asarray(restitution, float) * (jn @ v0)
+        return cls(mass, np.linalg.inv(mass), jn, jt, v0, target, np.asarray(closed), mu, tol)
+
+    @property
+    def first_foot(self) -> int:
+        return self.jn.shape[0] - self.jt.shape[0]
+
+    def solve(self, modes: _Modes) -> ImpactSolution | None:
+        """The impulses of one mode combination from its equalities (None: singular)."""
+        jn, jt, f0 = self.jn, self.jt, self.first_foot
+        sticking = [i for i, fr in modes.friction.items() if fr == "stick"]
+        rows, columns, rhs = [], [], []
+        # unknown impulses: the active normals, then the sticking feet's friction
+        for i in modes.active:
+            direction = jn[i].copy()
+            sign = modes.friction.get(i, "stick")
+            if sign != "stick":  # friction -sign(slip) mu L_n rides on the normal impulse
+                direction = direction - sign * self.mu * jt[i - f0]
+            columns.append(direction)
+            rows.append(jn[i])
+            rhs.append(self.target[i] - jn[i] @ self.v0)
+        for i in sticking:
+            columns.append(jt[i - f0])
+            rows.append(jt[i - f0])
+            rhs.append(-jt[i - f0] @ self.v0)
+        normal, tangential = np.zeros(jn.shape[0]), np.zeros(jt.shape[0])
+        names = tuple(modes.name(i, bool(self.closed[i])) for i in range(jn.shape[0]))
+        if not rows:
+            return ImpactSolution(self.v0.copy(), normal, tangential, names)
+        a, b = np.array(rows), np.array(columns)  # velocity rows, impulse directions
+        try:
+            impulses = np.linalg.solve(a @ self.m_inv @ b.T, np.array(rhs))
+        except np.linalg.LinAlgError:
+            return None
+        for value, i in zip(impulses, modes.active):
+            normal[i] = value
+            sign = modes.friction.get(i, "stick")
+            if sign != "stick":
+                tangential[i - f0] = -sign * self.mu * value
+        for value, i in zip(impulses[len(modes.active) :], sticking):
+            tangential[i - f0] = value
+        dq_after = self.v0 + self.m_inv @ b.T @ impulses
+        return ImpactSolution(dq_after, normal, tangential, names)
+
+    def consistent(self, sol: ImpactSolution, modes: _Modes) -> bool:
+        """Does a mode combination's solution satisfy its inequalities?"""
+        vn = self.jn @ sol.dq_after
+        slack = self.tol * (1.0 + np.abs(self.target).max(initial=0.0))
+        for i in range(self.jn.shape[0]):
+            if not self.closed[i]:
+                continue
+            if i in modes.active:
+                if sol.normal[i] < -slack:
+                    return False
+            elif vn[i] < self.target[i] - slack:
                 return False
-        elif vn[i] < target[i] - tol * scale:
-            return False
-    for i, fr in zip(feet, friction):
-        slip = jt[i - first_foot] @ dq_after
-        if fr == "stick":
-            if abs(tangential[i - first_foot]) > mu * normal[i] + tol * scale:
+        for i, fr in modes.friction.items():
+            j = i - self.first_foot
+            if fr == "stick":
+                if abs(sol.tangential[j]) > self.mu * sol.normal[i] + slack:
+                    return False
+            elif fr * (self.jt[j] @ sol.dq_after) < -slack:  # sliding the assumed way
                 return False
-        elif fr * slip < -tol * scale:  # sliding the assumed way (or at rest)
-            return False
-    return True
+        return True
 
 
 def model_impact(

@@ -24,8 +24,8 @@ policy:
   - 128
   log_std_init: -1.5
 run:
-  n_envs: 4
-  timesteps: 2000000
+  n_envs: 2
+  timesteps: 1500000
   eval_freq: 20000
   eval_episodes: 20
   checkpoint_freq: 100000
