@@ -235,3 +235,47 @@ def test_overwrite_clears_the_earlier_runs_own_files(tmp_path):
     removed = clear_run_folder(run)
     assert set(removed) == {"checkpoints", "eval_log.csv", "command.txt", "best_model.zip"}
     assert sorted(p.name for p in run.iterdir()) == ["notes_of_mine.txt"]  # not ours: kept
+
+
+def test_sigint_during_training_keeps_a_loadable_checkpoint_that_resume_continues(tmp_path):
+    """Ctrl-C mid-run: exit 130, a message naming the checkpoint, and --resume goes on."""
+    pytest.importorskip("stable_baselines3")
+    config = tmp_path / "tiny.yaml"
+    config.write_text(
+        "default:\n"
+        "  env: {action_mode: pd, init_noise: 0.0}\n"
+        "  ppo: {n_steps: 64, batch_size: 64, n_epochs: 1}\n"
+        "  policy: {net_arch: [16]}\n"
+        "  run: {n_envs: 1, timesteps: 1000000, eval_freq: 1000000, eval_episodes: 1,\n"
+        "        checkpoint_freq: 128, norm_reward: true}\n"
+        "SO: {}\n"
+    )
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "training.train_ppo", "--manoeuvre", "SO", "--out", str(run)]
+    command += ["--config", str(config), "--dummy-vec", "--no-progress"]
+    proc = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list((run / "checkpoints").glob("*_steps.zip")) and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.2)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err
+    checkpoints = sorted(
+        (run / "checkpoints").glob("*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2])
+    )
+    from stable_baselines3 import PPO
+
+    last = checkpoints[-1]
+    done = PPO.load(last, device="cpu").num_timesteps
+    resumed = subprocess.run(
+        command[:-2] + ["--resume", str(last), "--timesteps", str(done + 128), "--dummy-vec"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert PPO.load(run / "model.zip", device="cpu").num_timesteps >= done + 128

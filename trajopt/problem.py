@@ -237,6 +237,12 @@ def transcribe(
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
     C.equal("integrate_q", pos_res)
 
+    if s.leg_power_max is not None:
+        # a person's legs deliver limited power: |F_leg v_extension| <= P_max,
+        # the force of node n over the step whose velocity is node n+1's
+        power = u[[2, 4], :] * _next(dq[[8, 10], :]) * (prob.bw / s.leg_power_max)
+        C.add("leg_power", power, -1.0, 1.0)
+
     # ---------------- contacts ----------------
     C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
     wheel_gap_next = _next(gap[:2, :])

@@ -56,6 +56,9 @@ class ProblemSettings:
     speed_max: float = 8.0  # m/s, bound on linear velocities
     spin_max: float = 40.0  # rad/s, bound on angular velocities
     contact_force_max_bw: float = 10.0  # bound on every contact force, BW
+    #: most power one leg's prismatic actuator delivers or absorbs [W] (None: no
+    #: limit); countermovement jumps peak near 25 W/kg of body mass per leg
+    leg_power_max: float | None = None
     #: fastest extension or retraction of a prismatic leg [m/s] (None: speed_max)
     leg_extension_rate_max: float | None = None
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
@@ -87,6 +90,8 @@ class ProblemSettings:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.leg_power_max is not None and not self.leg_power_max > 0:
+            raise ValueError(f"leg_power_max must be positive [W], got {self.leg_power_max}")
         if self.leg_extension_rate_max is not None and not self.leg_extension_rate_max > 0:
             raise ValueError(
                 f"leg_extension_rate_max must be positive [m/s], got {self.leg_extension_rate_max}"
