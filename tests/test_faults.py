@@ -168,6 +168,9 @@ def test_every_reader_turns_a_damaged_file_into_a_reference_error(damaged, kind,
         (["--set", "tail_restitution=1.5"], "tail_restitution"),
         (["--set", "step_factor_max=50"], "step_factor_max"),
         (["--set", "loaded_slip_max=0"], "loaded_slip_max"),
+        (["--set", "final_upright_tolerance_deg=0"], "final_upright_tolerance_deg"),
+        (["--set", "min_wheel_height=-1"], "min_wheel_height"),
+        (["--set", "pop_node=70"], "pop_node"),
     ],
 )
 def test_absurd_settings_are_refused_at_once(tmp_path, args, says):

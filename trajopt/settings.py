@@ -113,6 +113,13 @@ class ProblemSettings:
             node = getattr(self, name)
             if node is not None and not 1 <= node <= self.nodes - 3:
                 raise ValueError(f"{name} must lie in [1, {self.nodes - 3}], got {node}")
+        if not 0 < self.final_upright_tolerance_deg <= 90:
+            raise ValueError(
+                "final_upright_tolerance_deg must lie in (0, 90], got "
+                f"{self.final_upright_tolerance_deg}"
+            )
+        if self.min_wheel_height is not None and not 0 <= self.min_wheel_height <= 3:
+            raise ValueError(f"min_wheel_height must lie in [0, 3] m, got {self.min_wheel_height}")
         if self.min_wheel_height is not None and self.peak_node is None:
             raise ValueError("min_wheel_height needs a peak_node")
         if not -0.4 <= self.back_foot_start <= 0.0:
