@@ -90,6 +90,46 @@ def build_parser() -> argparse.ArgumentParser:
         "or a folder of GIFs (several)",
     )
 
+    sweep = sub.add_parser("sweep", help="a parameter study: many solves on Ray")
+    sweep.add_argument("manoeuvre", type=str.upper, choices=MANOEUVRES)
+    sweep.add_argument("--out", type=Path, required=True, help="study folder")
+    sweep.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI:STEP|V1,V2",
+        help="a grid of one setting (several: their product)",
+    )
+    sweep.add_argument(
+        "--range",
+        dest="ranges",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI",
+        help="a sampled range of one setting (with --samples)",
+    )
+    sweep.add_argument("--samples", type=int, help="number of Sobol samples of the ranges")
+    sweep.add_argument("--seed", type=int, default=0, help="the samples' seed")
+    sweep.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting fixed for every point (repeatable)",
+    )
+    sweep.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="solves at once on a local Ray instance (default: the cores)",
+    )
+    sweep.add_argument("--address", help="an existing Ray cluster (e.g. ray://head:10001)")
+    sweep.add_argument(
+        "--time-limit", type=float, default=600.0, help="seconds per point (default 600)"
+    )
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     report = sub.add_parser("report", help="figures and a summary for reference files")
     report.add_argument("references", nargs="+", type=Path)
     report.add_argument("--out", type=Path, required=True, help="output folder")
@@ -110,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_report(args)
         if args.command == "check":
             return cmd_check(args)
+        if args.command == "sweep":
+            return cmd_sweep(args)
     except (ValueError, KeyError, FileNotFoundError, ReferenceError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {message}", file=sys.stderr)
@@ -274,6 +316,41 @@ def cmd_check(args: argparse.Namespace) -> int:
             f"{ONE_STEP_MAX} m/s away from the tail strike, <= {ONE_STEP_MAX} m/s at it"
         )
     return 1 if failed else 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .study import run_study
+    from .study_space import build_space
+
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    if not args.time_limit > 0:
+        raise ValueError(f"--time-limit must be positive, got {args.time_limit}")
+    fixed = _parse_sets(args.sets)
+    space = build_space(args.manoeuvre, args.grid, args.ranges, args.samples, args.seed, fixed)
+    check_writable(args.out / "study.json", "--out")
+    command = shlex.join(["python", "-m", "trajopt", *args.argv])
+    try:
+        with handle_stop_signals():
+            counts = run_study(
+                args.manoeuvre,
+                space,
+                fixed,
+                args.out,
+                args.workers,
+                args.address,
+                args.time_limit,
+                command,
+                progress=not args.no_progress,
+            )
+    except Interrupted as stop:
+        print(f"\nsweep: {stop}; the finished points stay in {args.out}", file=sys.stderr)
+        return stop.exit_code
+    print(
+        f"{args.manoeuvre} study: {counts['solved']} solved, {counts['failed']} failed, "
+        f"{counts['skipped']} done before; {args.out}"
+    )
+    return 0 if counts["failed"] == 0 else 1
 
 
 def cmd_report(args: argparse.Namespace) -> int:

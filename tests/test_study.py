@@ -1,0 +1,155 @@
+"""Parameter studies: their spaces, bad input, failures, interrupts and a Ray cluster."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from trajopt.study_space import build_space, parse_grid, parse_range
+
+pytest.importorskip("ray")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sweep(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "trajopt", "sweep", *args, "--no-progress"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def rows(out: Path) -> list[dict[str, str]]:
+    with (out / "results.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_grids_ranges_and_samples():
+    assert parse_grid("rider_mass=55:95:10") == ("rider_mass", [55, 65, 75, 85, 95])
+    assert parse_grid("deck_length=0.7,0.8") == ("deck_length", [0.7, 0.8])
+    assert parse_range("step_height=0.1:0.5") == ("step_height", (0.1, 0.5))
+    space = build_space("SO", ["rider_mass=60,80", "deck_length=0.7,0.75,0.8"], [], None, 0, {})
+    assert len(space.points()) == 6 and space.points()[0] == {"rider_mass": 60, "deck_length": 0.7}
+    sampled = build_space("OD", [], ["step_height=0.1:0.5", "rider_mass=55:95"], 8, 3, {})
+    points = sampled.points()
+    assert len(points) == 8 and points == sampled.points()  # seeded: the same points again
+    assert all(0.1 <= p["step_height"] <= 0.5 and 55 <= p["rider_mass"] <= 95 for p in points)
+    other = build_space("OD", [], ["step_height=0.1:0.5", "rider_mass=55:95"], 8, 4, {}).points()
+    assert other != points
+
+
+@pytest.mark.parametrize(
+    "args,says",
+    [
+        (["--grid", "nope=1,2"], "unknown setting 'nope'"),
+        (["--grid", "rider_mass=80:60:5"], "lo (80) is above hi (60)"),
+        (["--grid", "rider_mass="], "expected KEY=VALUES"),
+        (["--range", "rider_mass=60:80"], "--range needs --samples"),
+        (["--samples", "5", "--range", "rider_mass=90:60"], "lo (90) is above hi (60)"),
+        (["--grid", "deck_mass=-1,2"], "deck_mass"),
+        (["--grid", "rider_mass=60", "--address", "127.0.0.1:1"], "cannot start or reach"),
+    ],
+)
+def test_bad_input_is_refused_with_its_key_and_nothing_written(tmp_path, args, says):
+    out = tmp_path / "study"
+    result = sweep("SO", *args, "--out", str(out), timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert says in result.stderr and "Traceback" not in result.stderr
+    assert not out.exists() or not (out / "results.csv").exists()
+
+
+def test_a_point_that_runs_out_of_time_is_recorded_and_the_rest_goes_on(tmp_path):
+    out = tmp_path / "study"
+    result = sweep(
+        "SO",
+        "--grid",
+        "rider_mass=60,80",
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--time-limit",
+        "2",
+    )
+    assert result.returncode == 1  # points failed, the study finished
+    table = rows(out)
+    assert len(table) == 2
+    assert all(r["status"].startswith("timed out after 2 s") for r in table)
+    assert all(float(r["wall_time_s"]) < 10 for r in table)
+    assert (out / "study.json").is_file() and not list((out / "refs").iterdir())
+
+
+def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
+    out = tmp_path / "study"
+    command = [sys.executable, "-m", "trajopt", "sweep", "OD", "--grid", "rider_mass=60,70,80"]
+    command += ["--out", str(out), "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 240
+    while not (out / "results.csv").is_file() and time.monotonic() < deadline:
+        assert proc.poll() is None
+        time.sleep(0.5)
+    first = rows(out)
+    assert len(first) == 1
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130 and time.monotonic() - sent < 10
+    assert rows(out) == first  # what was finished stays recorded
+    again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert "1 already done, 2 to solve" in again.stdout
+    table = rows(out)
+    assert len(table) == 3 and table[0] == first[0]  # not solved again
+    assert sorted(float(r["rider_mass"]) for r in table) == [60, 70, 80]
+    assert all(r["solved"] == "True" for r in table)
+    assert len(list((out / "refs").glob("*.npz"))) == 3
+    audit = subprocess.run(
+        [sys.executable, "-m", "trajopt", "audit", *map(str, (out / "refs").glob("*.npz"))],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert audit.returncode == 0, audit.stdout
+    # the same folder with another study is refused
+    other = sweep("OD", "--grid", "rider_mass=65", "--out", str(out))
+    assert other.returncode == 2 and "different study" in other.stderr
+
+
+@pytest.mark.skipif(shutil.which("ray") is None, reason="the ray command line is not installed")
+def test_the_same_command_runs_on_a_ray_cluster_started_here(tmp_path):
+    port = "6391"
+    start = subprocess.run(
+        ["ray", "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert start.returncode == 0, start.stderr
+    try:
+        out = tmp_path / "study"
+        result = sweep(
+            "SO",
+            "--grid",
+            "rider_mass=60,80",
+            "--out",
+            str(out),
+            "--address",
+            f"127.0.0.1:{port}",
+            "--time-limit",
+            "2",
+        )
+        assert result.returncode == 1, result.stderr  # both points time out, recorded
+        assert len(rows(out)) == 2
+        assert '"address": "127.0.0.1:6391"' in (out / "study.json").read_text()
+    finally:
+        subprocess.run(["ray", "stop", "--force"], capture_output=True, timeout=120)
