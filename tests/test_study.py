@@ -153,3 +153,46 @@ def test_the_same_command_runs_on_a_ray_cluster_started_here(tmp_path):
         assert '"address": "127.0.0.1:6391"' in (out / "study.json").read_text()
     finally:
         subprocess.run(["ray", "stop", "--force"], capture_output=True, timeout=120)
+
+
+def test_report_draws_a_study_with_its_failures(tmp_path):
+    import json
+
+    from trajopt.study import write_results
+
+    study = tmp_path / "study"
+    study.mkdir()
+    space = {"grids": {"rider_mass": [60, 80], "deck_length": [0.75, 0.8]}, "ranges": {}}
+    record = {"manoeuvre": "SO", "space": {**space, "samples": 0, "seed": 0}, "fixed": {}}
+    (study / "study.json").write_text(json.dumps({**record, "command": "python -m trajopt sweep"}))
+    table = []
+    for m in (60, 80):
+        for d in (0.75, 0.8):
+            ok = not (m == 80 and d == 0.8)
+            table.append(
+                {
+                    "rider_mass": m,
+                    "deck_length": d,
+                    "solved": ok,
+                    "status": "Solve_Succeeded" if ok else "timed out after 600 s",
+                    "peak_wheel_height_m": 0.5 if ok else "",
+                    "airtime_s": 0.3 if ok else "",
+                    "takeoff_grf_bw": 2.5 if ok else "",
+                    "landing_grf_bw": m / 10 if ok else "",
+                    "rider_jump_m": d / 5 if ok else "",
+                }
+            )
+    write_results(study, ["rider_mass", "deck_length"], table)
+    out = tmp_path / "report"
+    result = subprocess.run(
+        [sys.executable, "-m", "trajopt", "report", str(study), "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert (out / "responses.png").stat().st_size > 0 and (out / "heat_maps.png").is_file()
+    summary = (out / "summary.md").read_text()
+    assert "3 of 4 points solved" in summary
+    assert "rider_mass = 80, deck_length = 0.8: timed out after 600 s" in summary

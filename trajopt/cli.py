@@ -130,8 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    report = sub.add_parser("report", help="figures and a summary for reference files")
-    report.add_argument("references", nargs="+", type=Path)
+    report = sub.add_parser(
+        "report", help="figures and a summary for reference files or a study folder"
+    )
+    report.add_argument("references", nargs="+", type=Path, help="reference files or a study")
     report.add_argument("--out", type=Path, required=True, help="output folder")
     report.add_argument("--no-animation", action="store_true", help="skip the GIF")
     return parser
@@ -355,11 +357,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
+    from .study_report import is_study, write_study_report
 
     start = time.perf_counter()
     check_writable(args.out / "summary.md", "--out")
-    refs = [ReferenceMotion.load(p) for p in args.references]
-    written = write_report(refs, args.out, animation=not args.no_animation)
+    studies = [p for p in args.references if is_study(p)]
+    if studies:
+        if len(args.references) > 1:
+            raise ValueError("report draws one study folder at a time, or reference files")
+        written = write_study_report(studies[0], args.out)
+    else:
+        refs = [ReferenceMotion.load(p) for p in args.references]
+        written = write_report(refs, args.out, animation=not args.no_animation)
     for path in written:
         print(f"wrote {path}")
     print(f"report done in {time.perf_counter() - start:.1f} s")
