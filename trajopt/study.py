@@ -127,17 +127,23 @@ def run_study(
     ray = _start_ray(address, workers)
     try:
         task = ray.remote(num_cpus=1, max_retries=0)(solve_point)
-        pending = {}
-        for i, p in todo:
-            ref_path = str((out / REFS / point_name(i, p)).resolve())
-            pending[task.remote(manoeuvre, p, fixed, ref_path, time_limit)] = (i, p, time.time())
+        # no more tasks in flight than CPUs: a task starts when it is submitted,
+        # so its time limit counts from then (and a killed study has few to drop)
+        capacity = max(1, int(ray.cluster_resources().get("CPU", workers)))
+        queue = list(todo)
+        pending: dict = {}
         bar = _progress_bar(len(todo), progress)
-        while pending:
-            STOP.check(f"the study, with {len(pending)} points unfinished")
+        while queue or pending:
+            STOP.check(f"the study, with {len(queue) + len(pending)} points unfinished")
+            while queue and len(pending) < capacity:
+                i, p = queue.pop(0)
+                ref_path = str((out / REFS / point_name(i, p)).resolve())
+                job = task.remote(manoeuvre, p, fixed, ref_path, time_limit)
+                pending[job] = (i, p, time.time())
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
             for ref in ready:
-                pending.pop(ref)
-                row = _result(ray, ref)
+                i, p, _ = pending.pop(ref)
+                row = _result(ray, ref, p)
                 rows.append(row)
                 write_results(out, space.keys, rows)
                 counts["solved" if row.get("solved") is True else "failed"] += 1
@@ -151,11 +157,11 @@ def run_study(
     return counts
 
 
-def _result(ray, ref) -> dict[str, Any]:
+def _result(ray, ref, point: dict[str, float]) -> dict[str, Any]:
     try:
         return ray.get(ref)
     except Exception as exc:  # the worker died: recorded, the study goes on  # noqa: BLE001
-        return {"status": f"error: {type(exc).__name__}", "solved": False}
+        return {**point, "status": f"error: {type(exc).__name__}", "solved": False}
 
 
 def _cancel_overdue(ray, pending, limit, rows, out, space, counts) -> None:
