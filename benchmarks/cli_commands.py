@@ -63,6 +63,16 @@ COMMANDS = [
         "writes the report (exit 0)",
     ),
     (
+        "python -m trajopt sweep SO --grid rider_mass=55:95:10 --grid deck_length=0.75,0.8 "
+        "--out {tmp}/studies/so_mass_length --no-progress",
+        "solves the 10 points (exit 0; 1 where a point fails)",
+    ),
+    (
+        "python -m trajopt sweep OD --samples 20 --range step_height=0.1:0.5 "
+        "--range rider_mass=55:95 --seed 0 --out {tmp}/studies/od_steps --no-progress",
+        "solves the 20 points (exit 0; 1 where a point fails)",
+    ),
+    (
         "python -m training.evaluate training/policies/so/model.zip --episodes 100 "
         "--baseline --out {tmp}/so_eval.json",
         "evaluates (exit 0)",

@@ -103,7 +103,7 @@ def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)
-    assert proc.returncode == 130 and time.monotonic() - sent < 10
+    assert proc.returncode == 130 and time.monotonic() - sent < 3.0
     assert rows(out) == first  # what was finished stays recorded
     again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,7 +41,9 @@ class StudySpace:
         from scipy.stats import qmc
 
         sampler = qmc.Sobol(d=len(self.ranges), scramble=True, seed=self.seed)
-        unit = sampler.random(self.samples)
+        with warnings.catch_warnings():  # any N works; a power of 2 balances best
+            warnings.filterwarnings("ignore", message=".*balance properties.*")
+            unit = sampler.random(self.samples)
         lo = np.array([r[0] for r in self.ranges.values()])
         hi = np.array([r[1] for r in self.ranges.values()])
         values = qmc.scale(unit, lo, hi) if np.all(hi > lo) else lo + unit * (hi - lo)
