@@ -28,6 +28,13 @@ def _parse_sets(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _repeatable(parser, flag: str, dest: str, metavar: str, text: str) -> None:
+    """An option that may be given several times, collected in a list."""
+    parser.add_argument(
+        flag, dest=dest, action="append", default=[], metavar=metavar, help=f"{text} (repeatable)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m trajopt", description="Trajectory optimisation of the ollie."
@@ -37,14 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("manoeuvre", type=str.upper, choices=MANOEUVRES)
     solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
     solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
-    solve.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a model or problem setting (repeatable)",
-    )
+    _repeatable(solve, "--set", "sets", "KEY=VALUE", "override a model or problem setting")
     solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
     solve.add_argument(
         "--impact",
@@ -93,31 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="a parameter study: many solves on Ray")
     sweep.add_argument("manoeuvre", type=str.upper, choices=MANOEUVRES)
     sweep.add_argument("--out", type=Path, required=True, help="study folder")
-    sweep.add_argument(
-        "--grid",
-        action="append",
-        default=[],
-        metavar="KEY=LO:HI:STEP|V1,V2",
-        help="a grid of one setting (several: their product)",
+    _repeatable(
+        sweep, "--grid", "grid", "KEY=LO:HI:STEP|V1,V2", "a grid of one setting (their product)"
     )
-    sweep.add_argument(
-        "--range",
-        dest="ranges",
-        action="append",
-        default=[],
-        metavar="KEY=LO:HI",
-        help="a sampled range of one setting (with --samples)",
-    )
+    _repeatable(sweep, "--range", "ranges", "KEY=LO:HI", "a sampled range (with --samples)")
     sweep.add_argument("--samples", type=int, help="number of Sobol samples of the ranges")
     sweep.add_argument("--seed", type=int, default=0, help="the samples' seed")
-    sweep.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="a setting fixed for every point (repeatable)",
-    )
+    _repeatable(sweep, "--set", "sets", "KEY=VALUE", "a setting fixed for every point")
     sweep.add_argument(
         "--workers",
         type=int,
