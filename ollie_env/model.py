@@ -86,6 +86,9 @@ class SkaterParams:
     wheelbase: float = 0.45  # m
     ground_clearance: float = 0.09  # m, wheel contact point below the deck line
     tail_restitution: float = 0.6  # maple on concrete
+    #: each truck with its wheels, a point mass on the deck line at its wheel's
+    #: station [kg]; 0: the paper's board, the deck carries all the mass
+    truck_mass: float = 0.0
     # --- rider ---
     torso_mass: float = 36.5  # kg
     torso_length: float = 0.80  # m
@@ -110,8 +113,10 @@ class SkaterParams:
                 raise TypeError(f"SkaterParams.{f.name} must be a number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"SkaterParams.{f.name} must be finite, got {value}")
-            if value <= 0 and f.name != "tail_restitution":
+            if value <= 0 and f.name not in ("tail_restitution", "truck_mass"):
                 raise ValueError(f"SkaterParams.{f.name} must be positive, got {value}")
+            if value < 0:
+                raise ValueError(f"SkaterParams.{f.name} must not be negative, got {value}")
         if not 0.0 <= self.tail_restitution <= 1.0:
             raise ValueError(
                 f"SkaterParams.tail_restitution must lie in [0, 1], got {self.tail_restitution}"
@@ -131,7 +136,7 @@ class SkaterParams:
     @property
     def total_mass(self) -> float:
         """Rider plus board [kg]."""
-        return self.rider_mass + self.deck_mass
+        return self.rider_mass + self.board_mass
 
     @property
     def body_weight(self) -> float:
@@ -139,9 +144,20 @@ class SkaterParams:
         return self.rider_mass * self.gravity
 
     @property
+    def board_mass(self) -> float:
+        """The board: deck plus two trucks with their wheels [kg]."""
+        return self.deck_mass + 2 * self.truck_mass
+
+    @property
     def deck_inertia(self) -> float:
-        """Deck inertia about its centre [kg m^2] (thin rod)."""
+        """The deck's own inertia about its centre [kg m^2] (thin rod)."""
         return self.deck_mass * self.deck_length**2 / 12.0
+
+    @property
+    def board_inertia(self) -> float:
+        """The board's inertia about the deck centre [kg m^2]: the deck a thin
+        rod, each truck a point mass at half the wheelbase."""
+        return self.deck_inertia + 2 * self.truck_mass * (0.5 * self.wheelbase) ** 2
 
     @property
     def leg_force_max(self) -> float:
@@ -161,7 +177,7 @@ class SkaterParams:
     def body_masses(self) -> list[float]:
         """Masses [kg] in ``BODY_NAMES`` order."""
         return [
-            self.deck_mass,
+            self.board_mass,
             self.torso_mass,
             self.pelvis_mass,
             self.upper_leg_mass,
@@ -183,8 +199,10 @@ class SkaterParams:
         ]
 
     def body_inertias(self) -> list[float]:
-        """Inertias about each body's centre [kg m^2] (slender rods)."""
-        return [m * length**2 / 12.0 for m, length in zip(self.body_masses(), self.body_lengths())]
+        """Inertias about each body's centre [kg m^2]: the board's
+        (:attr:`board_inertia`), then the rider's links as slender rods."""
+        rods = zip(self.body_masses()[1:], self.body_lengths()[1:])
+        return [self.board_inertia] + [m * length**2 / 12.0 for m, length in rods]
 
     # --- construction helpers ---
     def replace(self, **changes: Any) -> SkaterParams:

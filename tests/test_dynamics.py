@@ -58,7 +58,7 @@ def test_mass_matrix_symmetric_positive_definite_and_board_decoupled():
     assert np.allclose(mass, mass.T)
     assert np.linalg.eigvalsh(mass).min() > 0
     assert np.allclose(mass[:3, 3:], 0)
-    assert np.allclose(np.diag(mass)[:3], [P.deck_mass, P.deck_mass, P.deck_inertia])
+    assert np.allclose(np.diag(mass)[:3], [P.deck_mass, P.deck_mass, P.board_inertia])
     # translating the whole rider: the x-x entry is the rider's mass
     assert mass[3, 3] == pytest.approx(P.rider_mass)
 
@@ -75,7 +75,7 @@ def test_single_board_matches_hand_derived_equations():
     rx = -P.wheelbase / 2 * np.cos(theta) + P.ground_clearance * np.sin(theta)
     assert ddq[0] == pytest.approx(0.0, abs=1e-9)
     assert ddq[1] == pytest.approx(g_back / P.deck_mass - P.gravity)
-    assert ddq[2] == pytest.approx(rx * g_back / P.deck_inertia)
+    assert ddq[2] == pytest.approx(rx * g_back / P.board_inertia)
 
 
 def test_foot_force_pair_conserves_momentum():

@@ -28,8 +28,8 @@ default:
   run:
     n_envs: 4               # SubprocVecEnv workers
     timesteps: 2000000
-    eval_freq: 20000        # total env steps between evaluations
-    eval_episodes: 20
+    eval_freq: 50000        # total env steps between evaluations
+    eval_episodes: 100      # enough to tell 80 % from 90 % (binomial s.e. 3-4 %)
     checkpoint_freq: 100000 # total env steps between checkpoints
     norm_reward: true
 SO: {}

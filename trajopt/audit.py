@@ -167,7 +167,7 @@ def _impact_after(
         v_tail = dq[1] - half * np.cos(q[2]) * dq[2]
         after[1] = -p.tail_restitution * v_tail + before[1]
         return after
-    mass = np.diag([p.deck_mass, p.deck_mass, p.deck_inertia])
+    mass = np.diag([p.board_mass, p.board_mass, p.board_inertia])
     board_after, _ = contacts.restitution_impulse(mass, jac, before[:3], p.tail_restitution)
     after[:3] = np.asarray(board_after).ravel()
     return after

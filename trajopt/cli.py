@@ -15,7 +15,7 @@ from ollie_env.reference import ReferenceError, ReferenceMotion
 
 from .interrupt import Interrupted, handle_stop_signals
 from .outputs import check_writable
-from .settings import IMPACT_MAPS, MANOEUVRES, build_settings, load_config_file
+from .settings import IMPACT_MAPS, MANOEUVRES, OBJECTIVES, build_settings, load_config_file
 
 
 def _parse_sets(items: list[str]) -> dict[str, str]:
@@ -35,6 +35,15 @@ def _repeatable(parser, flag: str, dest: str, metavar: str, text: str) -> None:
     )
 
 
+def _objective_option(parser) -> None:
+    parser.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        help="minimise the effort with the wheels reaching min_wheel_height (effort, "
+        "the default) or maximise the lower wheel's height at peak_node (height)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m trajopt", description="Trajectory optimisation of the ollie."
@@ -51,6 +60,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=IMPACT_MAPS,
         help="tail impact map: the whole skater and board (system, the default), "
         "the board alone (board) or the paper's eq. 7 (paper)",
+    )
+    _objective_option(solve)
+    solve.add_argument(
+        "--design",
+        metavar="KEY[,KEY...]",
+        help="board geometry to optimise too (deck_length, wheelbase, ground_clearance)",
     )
     solve.add_argument("--warm-start", type=Path, help="reference file to start from")
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
@@ -100,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--samples", type=int, help="number of Sobol samples of the ranges")
     sweep.add_argument("--seed", type=int, default=0, help="the samples' seed")
     _repeatable(sweep, "--set", "sets", "KEY=VALUE", "a setting fixed for every point")
+    _objective_option(sweep)
     sweep.add_argument(
         "--workers",
         type=int,
@@ -161,6 +177,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         overrides["nodes"] = args.nodes
     if args.impact is not None:
         overrides["impact"] = args.impact
+    if args.objective is not None:
+        overrides["objective"] = args.objective
+    if args.design is not None:
+        overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
@@ -311,6 +331,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise ValueError(f"--time-limit must be positive, got {args.time_limit}")
     fixed = _parse_sets(args.sets)
+    if args.objective is not None:
+        fixed["objective"] = args.objective
     space = build_space(args.manoeuvre, args.grid, args.ranges, args.samples, args.seed, fixed)
     check_writable(args.out / "study.json", "--out")
     command = shlex.join(["python", "-m", "trajopt", *args.argv])

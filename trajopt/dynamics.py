@@ -28,6 +28,8 @@ import casadi as ca
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, NU, U_DOF, SkaterParams
 
+from .design import design_inputs
+
 
 def energies(q, dq, p: SkaterParams):
     """Kinetic and potential energy [J] of board and rider (symbolic)."""
@@ -139,17 +141,22 @@ def eom_functions(p: SkaterParams) -> dict[str, ca.Function]:
     bias = ca.substitute(inertial, ddq, ca.SX.zeros(NQ))
     kinetic, potential = energies(q, dq, p)
     residual = inertial - generalised_forces(q, u, wheel, feet, stops, p)
+    # a designed board's geometry is a last input of every function
+    extra = design_inputs(p)
+    names = ["design"] if extra else []
     return {
-        "mass_matrix": ca.Function("mass_matrix", [q], [mass], ["q"], ["M"]),
-        "bias": ca.Function("bias", [q, dq], [bias], ["q", "dq"], ["bias"]),
+        "mass_matrix": ca.Function("mass_matrix", [q, *extra], [mass], ["q", *names], ["M"]),
+        "bias": ca.Function("bias", [q, dq, *extra], [bias], ["q", "dq", *names], ["bias"]),
         "residual": ca.Function(
             "eom_residual",
-            [q, dq, ddq, u, wheel, feet, stops],
+            [q, dq, ddq, u, wheel, feet, stops, *extra],
             [residual],
-            ["q", "dq", "ddq", "u", "wheel", "feet", "stops"],
+            ["q", "dq", "ddq", "u", "wheel", "feet", "stops", *names],
             ["residual"],
         ),
-        "energy": ca.Function("energy", [q, dq], [kinetic, potential], ["q", "dq"], ["T", "V"]),
+        "energy": ca.Function(
+            "energy", [q, dq, *extra], [kinetic, potential], ["q", "dq", *names], ["T", "V"]
+        ),
     }
 
 
@@ -161,6 +168,7 @@ def mass_scale(p: SkaterParams):
     """Diagonal of the mass matrix at :data:`STANDING_Q` [kg, kg m^2]: a row scale."""
     import numpy as np
 
+    p = getattr(p, "base", p)  # a designed board: the base board's scale
     return np.diag(np.asarray(eom_functions(p)["mass_matrix"](STANDING_Q)))
 
 

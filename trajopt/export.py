@@ -187,6 +187,8 @@ def solution_reference(p: SkaterParams, s: ProblemSettings, result, **extra) -> 
         "ipopt": {"linear_solver": "mumps"},
         **extra,
     }
+    # a designed board: the chosen geometry (and the deck mass it implies)
+    p = result.params
     ref = reference_from_values(p, s, result.values, stats)
     facts = check_facts(ref, s)
     ref.meta["solver"]["facts"] = {f.name: f.holds for f in facts}

@@ -39,6 +39,8 @@ import numpy as np
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
 
+from .design import design_inputs
+
 #: normal rows of the impact, in this order; the last two also have a slip row
 IMPACT_CONTACTS = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
 TAIL_ROW = 2
@@ -59,11 +61,12 @@ def contact_rows(p: SkaterParams) -> ca.Function:
     deck = [kin.to_deck_frame(q, foot) for foot in kin.feet(q, p)]
     height = ca.vertcat(points[0][1], points[1][1], points[2][1], deck[0][1], deck[1][1])
     along = ca.vertcat(deck[0][0], deck[1][0])
+    extra = design_inputs(p)  # a designed board's geometry, a last input
     return ca.Function(
         "impact_rows",
-        [q],
+        [q, *extra],
         [height, ca.jacobian(height, q), ca.jacobian(along, q)],
-        ["q"],
+        ["q", *(["design"] if extra else [])],
         ["height", "J_n", "J_t"],
     )
 

@@ -72,7 +72,7 @@ def add_impact(
     gives ``dq[k+1]``.
     """
     p, s = prob.params, prob.settings
-    rows = contact_rows(p)(q_k)
+    rows = contact_rows(prob.node_params)(q_k, *prob.design_args)
     jn, jt = rows[1], rows[2]
     acc_k = None
     before = dq_k
@@ -110,7 +110,7 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
     slip_neg = V.add("impact_slip_neg", 2, 1, 0.0, s.speed_max)
     unit = impulse_unit(prob)
     tangential = fric_pos - fric_neg
-    mass = eom_functions(p)["mass_matrix"](q_k)
+    mass = eom_functions(prob.node_params)["mass_matrix"](q_k, *prob.design_args)
     generalised = ca.mtimes(jn.T, normal) + ca.mtimes(jt.T, tangential)
     scale = mass_scale(p)
     # momentum balance per generalised coordinate, in m/s (rad/s)
@@ -142,8 +142,8 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
 
 def _board_only(prob: OllieProblem, dq_k, jn):
     """Frictionless restitution at the tail through the board's mass matrix alone."""
-    p = prob.params
-    board_mass = ca.diag(ca.DM([p.deck_mass, p.deck_mass, p.deck_inertia]))
+    p = prob.model
+    board_mass = ca.diag(ca.vertcat(p.board_mass, p.board_mass, p.board_inertia))
     after_board, impulse = contacts.restitution_impulse(
         board_mass, jn[TAIL_ROW, :3], dq_k[:3], p.tail_restitution
     )
@@ -153,10 +153,10 @@ def _board_only(prob: OllieProblem, dq_k, jn):
 
 def _paper(prob: OllieProblem, dq_k, v_tail_before):
     """The paper's eq. 7: ``vy+ = vy- - e v_tail-`` for the board; nothing else changes."""
-    p = prob.params
+    p = prob.model
     jump = -p.tail_restitution * v_tail_before
     after = ca.vertcat(dq_k[0], dq_k[1] + jump, dq_k[2:])
-    normal = ca.vertcat(0, 0, p.deck_mass * jump, 0, 0)
+    normal = ca.vertcat(0, 0, p.board_mass * jump, 0, 0)
     return after, normal
 
 

@@ -11,7 +11,7 @@ manoeuvre's boundary conditions from :class:`trajopt.settings.ProblemSettings`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -21,6 +21,7 @@ from ollie_env.ground import Ground
 from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
 
 from . import contacts
+from .design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
 from .dynamics import eom_functions, mass_scale
 from .impact_nlp import add_impact
 from .nlp_blocks import Constraints, DecisionVariables
@@ -51,11 +52,14 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
     tangential, normal = ca.SX.sym("ft", 2), ca.SX.sym("fn", 2)
     effort_si = ca.vertcat(*[u[k] * bw for k in range(NU)])
     feet_si = ca.vertcat(tangential.T, normal.T) * bw
+    extra = design_inputs(p)  # a designed board's geometry, a last input
     residual = eom_functions(p)["residual"](
-        q, dq, acc * g, effort_si, wheel * bw, feet_si, stops * bw
+        q, dq, acc * g, effort_si, wheel * bw, feet_si, stops * bw, *extra
     )
     residual = residual / eom_row_scale(p)
-    eom = ca.Function("eom_scaled", [q, dq, acc, u, wheel, tangential, normal, stops], [residual])
+    eom = ca.Function(
+        "eom_scaled", [q, dq, acc, u, wheel, tangential, normal, stops, *extra], [residual]
+    )
     points = kin.ground_points(q, p)
     fb, ff = kin.feet(q, p)
     along_b, above_b = kin.to_deck_frame(q, fb)
@@ -63,7 +67,7 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
     along = ca.vertcat(along_b, along_f)
     geometry = ca.Function(
         "geometry",
-        [q, dq],
+        [q, dq, *extra],
         [
             ca.vertcat(*[pt[0] for pt in points]),
             ca.vertcat(*[pt[1] for pt in points]),
@@ -71,7 +75,7 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
             ca.vertcat(above_b, above_f),
             ca.jtimes(along, q, dq),
         ],
-        ["q", "dq"],
+        ["q", "dq", *(["design"] if extra else [])],
         ["x", "y", "along", "above", "slip"],
     )
     return NodeFunctions(eom, geometry)
@@ -127,9 +131,30 @@ class OllieProblem:
         }
     )
 
+    #: the board design (None: the board is fixed), see :mod:`trajopt.design`
+    design: BoardDesign | None = None
+    #: the params the per-node functions are built from (SX design symbols)
+    node_params: Any = None
+    #: the params for expressions written in the NLP's graph (MX design variable)
+    model: Any = None
+    #: extra arguments of every per-node function call: the design variable, or none
+    design_args: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.node_params is None:
+            self.node_params = self.params
+        if self.model is None:
+            self.model = self.params
+
     @property
     def bw(self) -> float:
         return self.params.body_weight
+
+    def designed_params(self, values: dict[str, np.ndarray]) -> SkaterParams:
+        """The solution's board: the base params with the design's values."""
+        if self.design is None:
+            return self.params
+        return self.design.params(values["design"])
 
     def with_derived(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``values`` (variable blocks by name) with the :attr:`derived` quantities added."""
@@ -156,8 +181,25 @@ def transcribe(
     """
     prob = OllieProblem(p, s)
     V, C = prob.variables, prob.constraints
-    fn = build_node_functions(p)
     N = s.nodes
+    keys = parse_design(s.design)
+    if keys:
+        prob.design = BoardDesign(p, keys)
+        design = prob.design
+        d = V.add(
+            "design",
+            len(keys),
+            1,
+            design.lower()[:, None],
+            design.upper()[:, None],
+            design.nominal()[:, None],
+        )
+        prob.node_params, prob.model, prob.design_args = prob.design.sx, prob.design.mx(d), [d]
+        mp = prob.model
+        # the tail and the nose reach beyond their wheels
+        C.at_least("design_overhang", mp.deck_length - mp.wheelbase, 2 * MIN_OVERHANG)
+    fn = build_node_functions(prob.node_params)
+    mapped = [ca.repmat(a, 1, N) for a in prob.design_args]
     fmax = s.contact_force_max_bw
 
     # ---------------- variables ----------------
@@ -201,8 +243,8 @@ def transcribe(
 
     # ---------------- contact geometry ----------------
     geo = fn.geometry.map(N)
-    gx, gy, along, above, slip = geo(q, dq)
-    _, _, _, _, slip_after = geo(_next(q), _next(dq))
+    gx, gy, along, above, slip = geo(q, dq, *mapped)
+    _, _, _, _, slip_after = geo(_next(q), _next(dq), *mapped)
     h_before, h_after = ground_heights(s)
     if s.has_step:
         ahead = V.add("step_ahead", 4, N, 0, 10)
@@ -233,7 +275,7 @@ def transcribe(
     g = p.gravity
     acc = node_accelerations(dq, dt, g, k, start, acc_k)
     prob.derived["acc"] = acc
-    C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in))
+    C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in, *mapped))
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
     C.equal("integrate_q", pos_res)
 
@@ -247,8 +289,13 @@ def transcribe(
     C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
     wheel_gap_next = _next(gap[:2, :])
     C.at_least("foot_gap", above)
-    half = p.deck_length / 2
-    C.add("foot_on_deck", along, np.array([[-half], [0.0]]), np.array([[0.0], [half]]))
+    if prob.design is None:
+        half = p.deck_length / 2
+        C.add("foot_on_deck", along, np.array([[-half], [0.0]]), np.array([[0.0], [half]]))
+    else:  # the deck's ends move with its length
+        half = ca.repmat(prob.model.deck_length / 2, 1, N)
+        C.add("foot_on_deck", along, np.array([[-np.inf], [0.0]]), np.array([[0.0], [np.inf]]))
+        C.at_least("foot_within_deck", ca.vertcat(along[0, :] + half, half - along[1, :]))
     mu = p.foot_friction
     C.equal("slip_split", slip_after - (slip_pos - slip_neg))
     C.at_least("friction_cone", contacts.friction_cone(mu, normal, fric_pos, fric_neg))
@@ -361,8 +408,13 @@ def _boundary_conditions(
     p, s, C, V = prob.params, prob.settings, prob.constraints, prob.variables
     last = s.nodes - 1
     # start: board level on its wheels, feet on the deck where the skater puts them
-    V.fix("q", 0, 0, s.start_back_wheel_x + p.wheelbase / 2)
-    V.fix("q", 1, 0, start_ground + p.ground_clearance)
+    if prob.design is None:
+        V.fix("q", 0, 0, s.start_back_wheel_x + p.wheelbase / 2)
+        V.fix("q", 1, 0, start_ground + p.ground_clearance)
+    else:  # the start pose depends on the board being designed
+        mp = prob.model
+        C.equal("start_board_x", q[0, 0] - (s.start_back_wheel_x + mp.wheelbase / 2))
+        C.equal("start_board_y", q[1, 0] - (start_ground + mp.ground_clearance))
     V.fix("q", 2, 0, 0.0)
     C.equal("start_feet_along", along[:, 0], np.array([s.back_foot_start, s.front_foot_start]))
     C.equal("start_feet_on_deck", above[:, 0])
@@ -381,6 +433,14 @@ def _boundary_conditions(
     # ollie height
     if s.min_wheel_height is not None:
         C.at_least("wheel_height", gap[:2, s.peak_node], s.min_wheel_height)
+    if s.objective == "height":
+        # the lower wheel's height at the peak node, maximised by the objective
+        floor = 0.0 if s.min_wheel_height is None else s.min_wheel_height
+        peak = V.add("wheel_peak", 1, 1, floor, 3.0, max(floor, 0.3))
+        C.at_least("wheel_peak_below", gap[:2, s.peak_node] - ca.repmat(peak, 2, 1))
+        prob.objective_parts["J_H"] = peak
+    else:
+        prob.objective_parts["J_H"] = ca.MX(0)
     # end: both wheels down, feet over the trucks, rider upright and still
     C.equal("end_wheels_down", gap[:2, last])
     C.equal("end_feet_over_trucks", along[:, last], np.array([-s.feet_final, s.feet_final]))
@@ -397,7 +457,7 @@ def _boundary_conditions(
     if s.final_back_wheel_x_min is not None:
         back_wheel_x = (
             q[0, last]
-            - p.wheelbase / 2 * ca.cos(q[2, last])
-            + p.ground_clearance * ca.sin(q[2, last])
+            - prob.model.wheelbase / 2 * ca.cos(q[2, last])
+            + prob.model.ground_clearance * ca.sin(q[2, last])
         )
         C.at_least("end_distance", back_wheel_x, s.final_back_wheel_x_min)

@@ -21,11 +21,15 @@ import numpy as np
 from ollie_env.model import NQ, SkaterParams
 from ollie_env.reference import MANOEUVRES
 
+from .design import parse_design
+
 NODES_MAX = 2000  # the most nodes a problem may have
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
 IMPACT_MAPS = ("system", "board", "paper")
 #: earlier names of the impact maps, still accepted
 IMPACT_ALIASES = {"consistent": "board"}
+#: what a solve minimises: the paper's effort, or minus the ollie's height
+OBJECTIVES = ("effort", "height")
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,15 @@ class ProblemSettings:
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
+    #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
+    #: "height": maximise the lower wheel's height at peak_node [m], the effort
+    #: terms weighted by height_effort_weight (Heinen et al. 2024)
+    objective: str = "effort"
+    #: weight of J_F + J_tau + J_C under the height objective [m per BW^2 s]
+    height_effort_weight: float = 0.05
+    #: board geometry the optimiser chooses, comma-separated keys of
+    #: trajopt.design.DESIGN_BOUNDS ("": the board is given)
+    design: str = ""
 
     def __post_init__(self) -> None:
         if self.manoeuvre not in MANOEUVRES:
@@ -74,6 +87,11 @@ class ProblemSettings:
             object.__setattr__(self, "impact", IMPACT_ALIASES[self.impact])
         if self.impact not in IMPACT_MAPS:
             raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if self.objective == "height" and self.peak_node is None:
+            raise ValueError("the height objective needs a peak_node (OD has none)")
+        parse_design(self.design)  # a key that is not board geometry is an error
         if not 10 <= self.nodes <= NODES_MAX:
             raise ValueError(f"nodes must lie in [10, {NODES_MAX}], got {self.nodes}")
         if not 0 < self.master_step <= 0.05:
@@ -106,6 +124,7 @@ class ProblemSettings:
             "step_height",
             "initial_speed_max",
             "contact_force_weight",
+            "height_effort_weight",
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")

@@ -94,6 +94,11 @@ class SolveResult:
     contact_sequence: str = "optimised"
 
     @property
+    def params(self) -> SkaterParams:
+        """The solution's model: the problem's, with a designed board's geometry."""
+        return self.problem.designed_params(self.values)
+
+    @property
     def solved(self) -> bool:
         """IPOPT converged and the complementarity penalty is negligible."""
         return self.success and self.objective["J_P"] < COMPLEMENTARITY_TOL
@@ -296,11 +301,23 @@ class _Bounds:
         return cls(V.lower(), V.upper(), C.lower(), C.upper())
 
 
+def objective_expression(prob: OllieProblem) -> ca.MX:
+    """What IPOPT minimises: the effort (``J_F + J_tau + J_C``) plus the
+    complementarity penalty, or, under the height objective, minus the lower
+    wheel's peak height [m] plus the effort weighted by
+    ``height_effort_weight`` and the penalty."""
+    parts = prob.objective_parts
+    effort = parts["J_F"] + parts["J_tau"] + parts["J_C"]
+    if prob.settings.objective == "height":
+        return prob.settings.height_effort_weight * effort - parts["J_H"] + parts["penalty"]
+    return effort + parts["penalty"]
+
+
 def _compile(prob: OllieProblem) -> _Compiled:
     V, C = prob.variables, prob.constraints
     x = V.vector()
     parts = prob.objective_parts
-    f = parts["J_F"] + parts["J_tau"] + parts["J_C"] + parts["penalty"]
+    f = objective_expression(prob)
     p = ca.vertcat(*prob.parameters.values())
     # expand the MX graph to SX once, instead of once per solver
     expanded = ca.Function("nlp", [x, p], [f, C.vector()]).expand()
@@ -334,7 +351,8 @@ def _resplit(prob: OllieProblem, x: np.ndarray) -> np.ndarray:
     if s.has_step:
         # the ground under each point from its side of the edge (a scheduled
         # stage may have held an airborne point to the higher level instead)
-        gx = kin.evaluate(prob.params, values["q"].T)["ground"][:, :, 0].T  # (4, N)
+        board = prob.designed_params(values)
+        gx = kin.evaluate(board, values["q"].T)["ground"][:, :, 0].T  # (4, N)
         values["step_ahead"] = np.maximum(gx - s.step_edge_x, 0)
         values["step_behind"] = np.maximum(s.step_edge_x - gx, 0)
         values["ground_height"] = Ground.from_settings(s.to_dict()).height_at(gx)
@@ -495,8 +513,9 @@ def solve(
     x = V.vector()  # the symbolic (MX) variables the problem's expressions use
     values = prob.with_derived(V.unpack(x0))
     parts = prob.objective_parts
-    parts_fun = ca.Function("parts", [x], [parts[k] for k in ("J_F", "J_tau", "J_C", "J_P")])
-    jf, jt, jc, jp = (float(v) for v in parts_fun(x0))
+    names = ("J_F", "J_tau", "J_C", "J_P", "J_H")
+    parts_fun = ca.Function("parts", [x], [parts[k] for k in names])
+    jf, jt, jc, jp, jh = (float(v) for v in parts_fun(x0))
     gval = np.asarray(full.function(x0, full.parameters("unscheduled"))[1]).ravel()
     lbg, ubg = bounds["unscheduled"].lbg, bounds["unscheduled"].ubg
     viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
@@ -527,7 +546,13 @@ def solve(
             "J_tau": jt,
             "J_C": jc,
             "J_P": jp,
-            "total": jf + jt + jc + settings.alpha * jp,
+            "J_H": jh,
+            "total": (
+                settings.height_effort_weight * (jf + jt + jc) - jh
+                if settings.objective == "height"
+                else jf + jt + jc
+            )
+            + settings.alpha * jp,
         },
         max_complementarity=max_comp,
         max_violation=float(viol.max(initial=0.0)),
