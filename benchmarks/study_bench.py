@@ -10,6 +10,7 @@ study costs in core-hours and takes on a cluster of C cores.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import subprocess
 import sys
@@ -23,7 +24,9 @@ sys.path.insert(0, str(ROOT))
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 
 
-def run(manoeuvre: str, grid: str, workers: int, folder: Path) -> tuple[float, int]:
+def run(
+    manoeuvre: str, grid: str, workers: int, folder: Path, continuation: bool = False
+) -> tuple[float, int]:
     """Wall time of the sweep [s] and how many points solved."""
     start = time.perf_counter()
     result = subprocess.run(
@@ -40,6 +43,7 @@ def run(manoeuvre: str, grid: str, workers: int, folder: Path) -> tuple[float, i
             "--workers",
             str(workers),
             "--no-progress",
+            *(["--continuation"] if continuation else []),
         ],
         cwd=ROOT,
         capture_output=True,
@@ -60,7 +64,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", type=int, default=8)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    parser.add_argument(
+        "--continuation",
+        action="store_true",
+        help="instead: the same points cold and with continuation, both on --workers",
+    )
     args = parser.parse_args(argv)
+    if args.continuation:
+        return compare_continuation(args)
     masses = ",".join(f"{55 + 40 * i / max(args.points - 1, 1):.2f}" for i in range(args.points))
     grid = f"rider_mass={masses}"
     rows = {}
@@ -84,6 +95,31 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(json.dumps(result, indent=2))
     write_text_atomic(args.out / "study_bench.json", json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+def compare_continuation(args) -> int:
+    """The same grid cold and with continuation (warm from the nearest solved point)."""
+    masses = ",".join(f"{55 + 40 * i / max(args.points - 1, 1):.2f}" for i in range(args.points))
+    grid = f"rider_mass={masses}"
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, warm in (("cold", False), ("continuation", True)):
+            wall, solved = run(args.manoeuvre, grid, args.workers, Path(tmp) / label, warm)
+            with (Path(tmp) / label / "results.csv").open() as f:
+                warm_count = sum(1 for r in csv.DictReader(f) if r["start"].startswith("warm"))
+            rows[label] = {"wall_s": round(wall, 1), "solved": solved, "warm_starts": warm_count}
+            print(f"{label}: {args.points} points in {wall:.1f} s ({solved} solved)")
+    result = {
+        "manoeuvre": args.manoeuvre,
+        "points": args.points,
+        "workers": args.workers,
+        "runs": rows,
+        "continuation_speedup": round(rows["cold"]["wall_s"] / rows["continuation"]["wall_s"], 2),
+        "date": time.strftime("%Y-%m-%d"),
+    }
+    print(json.dumps(result, indent=2))
+    write_text_atomic(args.out / "continuation_bench.json", json.dumps(result, indent=2) + "\n")
     return 0
 
 

@@ -196,3 +196,22 @@ def test_report_draws_a_study_with_its_failures(tmp_path):
     summary = (out / "summary.md").read_text()
     assert "3 of 4 points solved" in summary
     assert "rider_mass = 80, deck_length = 0.8: timed out after 600 s" in summary
+
+
+def test_continuation_picks_the_nearest_solved_neighbour(tmp_path):
+    from trajopt.study import REFS, nearest_solved
+
+    (tmp_path / REFS).mkdir()
+    for name in ("a.npz", "b.npz", "c.npz"):
+        (tmp_path / REFS / name).write_bytes(b"")
+    points = [{"m": 55.0, "L": 0.7}, {"m": 95.0, "L": 0.9}]
+    rows = [
+        {"m": "60", "L": "0.9", "solved": "True", "reference": "a.npz"},
+        {"m": "90", "L": "0.85", "solved": True, "reference": "b.npz"},
+        {"m": "94", "L": "0.9", "solved": "False", "reference": ""},  # failed: never used
+        {"m": "93", "L": "0.9", "solved": "True", "reference": "missing.npz"},  # no file
+    ]
+    # spans 40 kg and 0.2 m: (90, 0.85) is nearer to (95, 0.9) than (60, 0.9)
+    assert nearest_solved({"m": 95.0, "L": 0.9}, rows, points, tmp_path).endswith("b.npz")
+    assert nearest_solved({"m": 55.0, "L": 0.88}, rows, points, tmp_path).endswith("a.npz")
+    assert nearest_solved({"m": 55.0, "L": 0.7}, rows[2:], points, tmp_path) is None

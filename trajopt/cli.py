@@ -117,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     _repeatable(sweep, "--set", "sets", "KEY=VALUE", "a setting fixed for every point")
     _objective_option(sweep)
     sweep.add_argument(
+        "--continuation",
+        action="store_true",
+        help="start each point from its nearest solved neighbour (cold if that fails)",
+    )
+    sweep.add_argument(
         "--workers",
         type=int,
         default=os.cpu_count() or 1,
@@ -348,6 +353,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 args.time_limit,
                 command,
                 progress=not args.no_progress,
+                continuation=args.continuation,
             )
     except Interrupted as stop:
         print(f"\nsweep: {stop}; the finished points stay in {args.out}", file=sys.stderr)

@@ -108,8 +108,14 @@ def run_study(
     command: str,
     progress: bool = True,
     printer: Callable[[str], None] = print,
+    continuation: bool = False,
 ) -> dict[str, int]:
-    """Solve every point not yet in ``out``'s results; returns counts."""
+    """Solve every point not yet in ``out``'s results; returns counts.
+
+    With ``continuation`` a point starts from its nearest solved neighbour's
+    reference (distance in the varied settings, each scaled by its span in
+    the study), falling back to a cold start.
+    """
     if address is not None:
         check_reachable(address)
     points = space.points()
@@ -138,7 +144,8 @@ def run_study(
             while queue and len(pending) < capacity:
                 i, p = queue.pop(0)
                 ref_path = str((out / REFS / point_name(i, p)).resolve())
-                job = task.remote(manoeuvre, p, fixed, ref_path, time_limit)
+                warm = nearest_solved(p, rows, points, out) if continuation else None
+                job = task.remote(manoeuvre, p, fixed, ref_path, time_limit, warm)
                 pending[job] = (i, p, time.time())
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
             for ref in ready:
@@ -155,6 +162,29 @@ def run_study(
         if address is None:
             ray.shutdown()
     return counts
+
+
+def nearest_solved(
+    point: dict[str, float], rows: list[dict], points: list[dict[str, float]], out: Path
+) -> str | None:
+    """The reference of the solved row nearest to ``point`` (None: none yet).
+
+    Distance: Euclidean in the varied settings, each divided by its span over
+    the study's points (a setting that does not vary counts for nothing).
+    """
+    keys = list(point)
+    spans = {k: (max(q[k] for q in points) - min(q[k] for q in points)) or 1.0 for k in keys}
+    best, best_d = None, float("inf")
+    for row in rows:
+        if str(row.get("solved")) != "True" or not row.get("reference"):
+            continue
+        path = out / REFS / str(row["reference"])
+        if not path.is_file():
+            continue
+        d = sum(((float(row[k]) - point[k]) / spans[k]) ** 2 for k in keys)
+        if d < best_d:
+            best, best_d = str(path.resolve()), d
+    return best
 
 
 def _result(ray, ref, point: dict[str, float]) -> dict[str, Any]:

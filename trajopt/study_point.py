@@ -42,8 +42,14 @@ def solve_point(
     fixed: dict[str, Any],
     reference_path: str,
     time_limit: float,
+    warm_path: str | None = None,
 ) -> dict[str, Any]:
-    """Solve one point from cold; write its reference if it solved; return its row."""
+    """Solve one point; write its reference if it solved; return its row.
+
+    With ``warm_path`` (a solved neighbour's reference) the solve starts from
+    that reference (continuation) and falls back to a cold start if it does
+    not solve; the row's ``start`` column says which start gave the result.
+    """
     from .interrupt import STOP, Interrupted
 
     start = time.perf_counter()
@@ -59,7 +65,14 @@ def solve_point(
         from .solve import solve_cold
 
         params, settings = build_settings(manoeuvre, {**fixed, **point})
-        result = solve_cold(params, settings, printer=None)
+        result = None
+        if warm_path is not None:
+            result = _solve_warm(params, settings, warm_path)
+            row["start"] = f"warm from {Path(warm_path).name}"
+        if result is None or not result.solved:
+            if result is not None:
+                row["start"] = f"cold (warm from {Path(warm_path).name} did not solve)"
+            result = solve_cold(params, settings, printer=None)
         ref = solution_reference(params, settings, result)
         row.update(_result_columns(ref, result))
         if row["solved"]:
@@ -75,6 +88,20 @@ def solve_point(
         STOP.signum = None
     row["wall_time_s"] = round(time.perf_counter() - start, 2)
     return row
+
+
+def _solve_warm(params, settings, warm_path: str):
+    """The staged solve from a neighbour's reference (None if it cannot be read)."""
+    from ollie_env.reference import ReferenceMotion
+
+    from .solve import solve
+    from .warm_start import guess_from_reference
+
+    try:
+        warm = ReferenceMotion.load(warm_path)
+    except (OSError, ValueError):
+        return None
+    return solve(params, settings, guess=guess_from_reference(warm, params, settings))
 
 
 def _time_up() -> None:
