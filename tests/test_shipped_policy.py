@@ -15,7 +15,7 @@ from training.config import env_kwargs  # noqa: E402
 from training.evaluation import run_episode  # noqa: E402
 
 POLICIES = Path(__file__).resolve().parents[1] / "training" / "policies"
-SHIPPED = ("so", "ro", "od")
+SHIPPED = ("so", "ro", "od", "ou")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
