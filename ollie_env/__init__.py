@@ -17,7 +17,7 @@ def _register() -> None:
     if "Ollie-v0" not in registry:
         register(
             id="Ollie-v0",
-            entry_point="ollie_env.env:OllieEnv",
+            entry_point="ollie_env.multi_reference:make_ollie_env",
         )
 
 

@@ -162,6 +162,11 @@ class OllieEnv(gym.Env):
     | contact | contact flags (wheels, tail, feet) that differ from the reference's | 0.10 | 1 |
 
     ``reward_weights`` and ``reward_scales`` override entries by name.
+    ``landing_bonus`` (default 0) is added once, at the step that reaches the
+    reference's last node, when the rider ends as a landed ollie does: both
+    wheels down, both feet on the deck, torso upright (the ``landed``,
+    ``on_board`` and ``upright`` parts of :mod:`ollie_env.success`); with it
+    the return can exceed the number of steps.
 
     ## Starting State
     The simulator is set to a reference node (every body's position and
@@ -191,7 +196,8 @@ class OllieEnv(gym.Env):
     ``gym.make("Ollie-v0", manoeuvre="SO", reference=None, action_mode="pd",
     feedforward=True, reward_weights=None, reward_scales=None,
     reference_state_init=True, early_termination=True, obs_noise=0.0,
-    init_noise=0.0, render_mode=None, params=None, gains=None, sim_config=None)``
+    init_noise=0.0, render_mode=None, params=None, gains=None, sim_config=None,
+    landing_bonus=0.0)``
 
     - ``manoeuvre``: "SO", "RO", "OD" or "OU", the shipped references.
     - ``reference``: path of any reference file; overrides ``manoeuvre``.
@@ -233,6 +239,7 @@ class OllieEnv(gym.Env):
         params: Mapping[str, float] | None = None,
         gains: TrackingGains | Mapping[str, float] | None = None,
         sim_config: SimConfig | None = None,
+        landing_bonus: float = 0.0,
     ):
         self.reference = _load_reference(manoeuvre, reference)
         if action_mode not in ("pd", "effort"):
@@ -241,10 +248,12 @@ class OllieEnv(gym.Env):
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
-        for name, value in (("obs_noise", obs_noise), ("init_noise", init_noise)):
+        checked = (("obs_noise", obs_noise), ("init_noise", init_noise))
+        for name, value in (*checked, ("landing_bonus", landing_bonus)):
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {value!r}")
         self.init_noise = float(init_noise)
+        self.landing_bonus = float(landing_bonus)
         self.action_mode = action_mode
         self.feedforward = bool(feedforward)
         self.reference_state_init = bool(reference_state_init)
@@ -443,6 +452,8 @@ class OllieEnv(gym.Env):
         if terminated or truncated:
             self._ended = True
             outcome = self._outcome(fell=terminated)
+            if truncated and outcome.landed and outcome.on_board and outcome.upright:
+                reward += self.landing_bonus
             info["is_success"] = outcome.success
             info["ollie"] = {**vars(outcome), "success": outcome.success}
         observation = self._observation() if finite else self._safe_observation()

@@ -289,6 +289,8 @@ def test_bad_keyword_values_are_clear_errors():
         gym.make("Ollie-v0", reward_weights={"style": 1.0})
     with pytest.raises(ValueError, match="obs_noise"):
         gym.make("Ollie-v0", obs_noise=-1.0)
+    with pytest.raises(ValueError, match="landing_bonus"):
+        gym.make("Ollie-v0", landing_bonus=float("nan"))
     with pytest.raises(KeyError, match="nope"):
         gym.make("Ollie-v0", params={"nope": 1.0})
 
@@ -309,3 +311,28 @@ def test_record_video_wrapper_writes_an_mp4(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+@pytest.mark.parametrize("manoeuvre", ("SO", "OD"))
+def test_landing_bonus_is_paid_once_at_the_end_for_a_landed_rider(manoeuvre):
+    """Same seed, same actions: the rewards differ only at the last step, by
+    the bonus, and only when the rider ended landed, on the board, upright."""
+    kwargs = dict(manoeuvre=manoeuvre, reference_state_init=False, init_noise=0.3)
+    plain, bonus = gym.make("Ollie-v0", **kwargs), gym.make("Ollie-v0", landing_bonus=5.0, **kwargs)
+    paid = []
+    for seed in range(3):
+        plain.reset(seed=seed)
+        bonus.reset(seed=seed)
+        zero = np.zeros(5, dtype=np.float32)
+        while True:
+            _, r0, term, trunc, info = plain.step(zero)
+            _, r1, term1, trunc1, _ = bonus.step(zero)
+            assert (term, trunc) == (term1, trunc1)
+            if term or trunc:
+                break
+            assert r1 == r0
+        parts = info["ollie"]
+        earned = trunc and parts["landed"] and parts["on_board"] and parts["upright"]
+        assert r1 - r0 == pytest.approx(5.0 if earned else 0.0)
+        paid.append(earned)
+    assert len(paid) == 3

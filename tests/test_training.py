@@ -11,11 +11,17 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+import gymnasium as gym  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 
+import ollie_env  # noqa: E402, F401  (registers Ollie-v0)
 from training import evaluate, train_ppo  # noqa: E402
-from training.artifacts import TrainedPolicy, normaliser_path_for  # noqa: E402
-from training.config import ConfigError, load_config  # noqa: E402
+from training.artifacts import (  # noqa: E402
+    FINAL_MODEL,  # noqa: E402
+    TrainedPolicy,
+    normaliser_path_for,
+)
+from training.config import ConfigError, env_kwargs, load_config  # noqa: E402
 
 TINY = {
     "default": {
@@ -156,3 +162,22 @@ def test_default_config_has_every_manoeuvre():
         config = load_config(manoeuvre)
         assert config["manoeuvre"] == manoeuvre
         assert config["run"]["n_envs"] >= 1 and config["ppo"]["gamma"] < 1
+
+
+def test_a_variant_merges_over_its_manoeuvre_and_names_its_siblings(tmp_path):
+    config = load_config("SO", variant="riders")
+    assert config["variant"] == "riders" and config["manoeuvre"] == "SO"
+    assert config["env"]["param_bounds"] == {"rider_mass": [55.0, 95.0]}
+    assert config["env"]["init_noise"] == load_config("SO")["env"]["init_noise"]
+    assert load_config("RO", variant="no-feedforward")["env"]["feedforward"] is False
+    with pytest.raises(ConfigError, match="SO-riders"):
+        load_config("SO", variant="ridres")
+    # the riders set the variant trains on is shipped, and it is a set of riders
+    env = gym.make("Ollie-v0", **env_kwargs(config))
+    assert env.unwrapped.feature_names == ["rider_mass"] and len(env.unwrapped.envs) == 9
+
+
+def test_evaluate_refuses_a_missing_reference(trained_run, capsys):
+    model = trained_run / FINAL_MODEL
+    assert evaluate.main([str(model), "--episodes", "1", "--reference", "nowhere.npz"]) == 2
+    assert "nowhere.npz" in capsys.readouterr().err

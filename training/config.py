@@ -16,8 +16,12 @@ class ConfigError(ValueError):
     """A training configuration file is missing, malformed or names an unknown section."""
 
 
-def load_config(manoeuvre: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The configuration of ``manoeuvre``: its section merged over ``default``."""
+def load_config(
+    manoeuvre: str, path: str | Path | None = None, variant: str | None = None
+) -> dict[str, Any]:
+    """The configuration of ``manoeuvre``: its section merged over ``default``,
+    and with a ``variant`` the section ``MANOEUVRE-VARIANT`` merged over that
+    (for example ``SO-riders``: SO over a set of riders)."""
     path = Path(path) if path is not None else DEFAULT_CONFIG
     if not path.is_file():
         raise ConfigError(f"config file not found: {path}")
@@ -31,15 +35,26 @@ def load_config(manoeuvre: str, path: str | Path | None = None) -> dict[str, Any
     if key not in data:
         raise ConfigError(f"{path}: no section for manoeuvre {key!r}; it has {sorted(data)}")
     merged = copy.deepcopy(data["default"])
-    for name, values in (data[key] or {}).items():
-        if name not in SECTIONS:
-            raise ConfigError(f"{path}: unknown section {key}.{name}; known: {', '.join(SECTIONS)}")
-        merged.setdefault(name, {}).update(values or {})
+    keys = [key]
+    if variant is not None:
+        keys.append(f"{key}-{variant}")
+        if keys[-1] not in data:
+            variants = sorted(k for k in data if k.startswith(f"{key}-"))
+            raise ConfigError(f"{path}: no section {keys[-1]!r}; variants of {key}: {variants}")
+    for section in keys:
+        for name, values in (data[section] or {}).items():
+            if name not in SECTIONS:
+                raise ConfigError(
+                    f"{path}: unknown section {section}.{name}; known: {', '.join(SECTIONS)}"
+                )
+            merged.setdefault(name, {}).update(values or {})
     for name in merged:
         if name not in SECTIONS:
             raise ConfigError(f"{path}: unknown section default.{name}")
     merged.setdefault("eval_env", {})
     merged["manoeuvre"] = key
+    if variant is not None:
+        merged["variant"] = variant
     return merged
 
 

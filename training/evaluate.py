@@ -44,6 +44,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "policy, FOLDER_MODEL.eval.json in the current folder)",
     )
     parser.add_argument("--baseline", action="store_true", help="also evaluate the zero action")
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        help="evaluate on this reference file (or set) instead of the policy's own; a "
+        "many-references policy keeps its parameter bounds",
+    )
     return parser.parse_args(argv)
 
 
@@ -117,6 +123,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     kwargs = env_kwargs(policy.config, evaluation=True)
+    if args.reference is not None:
+        if not args.reference.exists() and not any(c in str(args.reference) for c in "*?["):
+            print(f"error: --reference {args.reference} does not exist", file=sys.stderr)
+            return 2
+        kwargs["reference"] = str(args.reference)
     records, summary = evaluate_policy(policy, kwargs, args.episodes, args.seed)
     print(f"{args.episodes} episodes of {policy.config['manoeuvre']} from seed {args.seed}")
     print(format_summary("policy", summary))

@@ -36,3 +36,18 @@ SO: {}
 RO: {}
 OD: {}
 OU: {}
+# variants (python -m training.train_ppo --manoeuvre SO --variant riders):
+# merged over default and the manoeuvre's section
+SO-riders:                  # one policy for riders of 55-95 kg
+  env:
+    reference: training/references/so_riders   # SO solved for 55, 60, ... 95 kg
+    param_bounds: {rider_mass: [55.0, 95.0]}   # the observation's rider-mass feature
+OD-landing-bonus:           # a bonus for ending landed, on the board, upright
+  env: {landing_bonus: 10.0}
+OU-landing-bonus:
+  env: {landing_bonus: 10.0}
+SO-no-feedforward:          # DeepMimic's setting: PD targets only
+  env: {feedforward: false}
+RO-no-feedforward:
+  env: {feedforward: false}
+

@@ -40,6 +40,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         prog="python -m training.train_ppo", description="PPO imitation training on Ollie-v0"
     )
     parser.add_argument("--manoeuvre", default="SO", type=str.upper, choices=MANOEUVRES)
+    parser.add_argument(
+        "--variant",
+        help="a variant section of the config, MANOEUVRE-VARIANT (e.g. riders, no-feedforward)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument("--timesteps", type=float, help="total env steps (default: config)")
     parser.add_argument("--seed", type=int, default=0)
@@ -57,7 +61,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def resolve_config(args: argparse.Namespace) -> dict[str, Any]:
-    config = load_config(args.manoeuvre, args.config)
+    config = load_config(args.manoeuvre, args.config, args.variant)
     run = config["run"]
     for key, value in (
         ("timesteps", args.timesteps),
