@@ -5,7 +5,7 @@ Solves SO twice with ``python -m trajopt solve``:
 
 1. ``--objective height`` on the default board;
 2. ``--objective height --design KEYS`` (the board's geometry free within
-   ``trajopt.design.DESIGN_BOUNDS``),
+   ``trajopt.formulation.design.DESIGN_BOUNDS``),
 
 with the same settings (``--set`` passes through to both), audits both
 references, and writes ``results.json``, ``summary.md``, the two references

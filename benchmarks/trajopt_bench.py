@@ -30,9 +30,9 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
-from trajopt.export import solution_reference  # noqa: E402
-from trajopt.settings import MANOEUVRES, build_settings  # noqa: E402
-from trajopt.solve import solve_cold  # noqa: E402
+from trajopt.formulation.settings import MANOEUVRES, build_settings  # noqa: E402
+from trajopt.outputs.export import solution_reference  # noqa: E402
+from trajopt.solver.solve import solve_cold  # noqa: E402
 
 
 def run_one(job: tuple[str, int | None, int]) -> dict:

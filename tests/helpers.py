@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from trajopt.export import reference_from_values
-from trajopt.guess import initial_guess
-from trajopt.problem import transcribe
-from trajopt.settings import build_settings
+from trajopt.formulation.problem import transcribe
+from trajopt.formulation.settings import build_settings
+from trajopt.outputs.export import reference_from_values
+from trajopt.solver.guess import initial_guess
 
 
 def sketch_reference(manoeuvre: str = "SO"):

@@ -3,7 +3,7 @@ import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.replay import contact_events, event_errors
-from trajopt.check import check_reference
+from trajopt.outputs.check import check_reference
 
 
 def test_contact_events_and_their_timing_errors():
@@ -63,7 +63,7 @@ def test_one_step_defects_are_small_where_the_models_agree_and_flag_a_wrong_effo
     import dataclasses
 
     from ollie_env.replay import one_step_defects
-    from trajopt.check import ONE_STEP_MAX, ONE_STEP_P90, one_step_summary
+    from trajopt.outputs.check import ONE_STEP_MAX, ONE_STEP_P90, one_step_summary
 
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
     summary = one_step_summary(ref)

@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from trajopt import contacts
+from trajopt.formulation import contacts
 
 G = 9.81
 

@@ -7,11 +7,11 @@ import pytest
 
 from ollie_env.model import SkaterParams
 from trajopt.cli import main
-from trajopt.design import DESIGN_BOUNDS, BoardDesign, parse_design
-from trajopt.dynamics import eom_functions
-from trajopt.impact import contact_rows
-from trajopt.problem import build_node_functions, transcribe
-from trajopt.settings import ProblemSettings
+from trajopt.formulation.design import DESIGN_BOUNDS, BoardDesign, parse_design
+from trajopt.formulation.dynamics import eom_functions
+from trajopt.formulation.impact import contact_rows
+from trajopt.formulation.problem import build_node_functions, transcribe
+from trajopt.formulation.settings import ProblemSettings
 
 P = SkaterParams()
 Q = np.array([0.3, 0.15, 0.2, 0.25, 0.85, 0.05, 1.5, -0.2, 0.2, 0.3, 0.1])

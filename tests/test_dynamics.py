@@ -5,7 +5,7 @@ import pytest
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
-from trajopt.dynamics import eom_functions, euler_lagrange_residual, forward_dynamics
+from trajopt.formulation.dynamics import eom_functions, euler_lagrange_residual, forward_dynamics
 
 P = SkaterParams()
 STAND = np.array([0.225, 0.09, 0.0, 0.2, 0.84, 0.05, 1.5, 0.1, 0.3, -0.1, 0.25])

@@ -8,9 +8,9 @@ from ollie_env.ground import Ground
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import OllieSim, SimConfig
-from trajopt import contacts
-from trajopt.dynamics import eom_functions
-from trajopt.impact import FOOT_ROWS, TAIL_ROW, contact_rows, model_impact, solve_impact
+from trajopt.formulation import contacts
+from trajopt.formulation.dynamics import eom_functions
+from trajopt.formulation.impact import FOOT_ROWS, TAIL_ROW, contact_rows, model_impact, solve_impact
 
 BAR_MASS, BAR_LENGTH, POINT_MASS, E = 2.0, 0.8, 7.0, 0.6
 
@@ -180,9 +180,9 @@ def test_the_nlp_impact_rows_vanish_at_the_exact_impact_of_the_guess():
     """The NLP's impact block and the exact LCP solver state the same law."""
     import casadi as ca
 
-    from trajopt.guess import initial_guess
-    from trajopt.problem import transcribe
-    from trajopt.settings import build_settings
+    from trajopt.formulation.problem import transcribe
+    from trajopt.formulation.settings import build_settings
+    from trajopt.solver.guess import initial_guess
 
     p, s = build_settings("SO", {})
     prob = transcribe(p, s)
@@ -198,9 +198,9 @@ def test_the_nlp_impact_rows_vanish_at_the_exact_impact_of_the_guess():
 
 @pytest.mark.parametrize("impact", ["system", "board", "paper"])
 def test_every_impact_map_transcribes_with_the_same_derived_arrays(impact):
-    from trajopt.guess import initial_guess
-    from trajopt.problem import transcribe
-    from trajopt.settings import build_settings
+    from trajopt.formulation.problem import transcribe
+    from trajopt.formulation.settings import build_settings
+    from trajopt.solver.guess import initial_guess
 
     p, s = build_settings("SO", {"impact": impact})
     prob = transcribe(p, s)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from ollie_env.model import SkaterParams
-from trajopt.settings import build_settings
+from trajopt.formulation.settings import build_settings
 
 
 def test_defaults_match_design_numbers():

@@ -8,7 +8,7 @@ import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from trajopt.cli import main
-from trajopt.report import write_report
+from trajopt.outputs.report import write_report
 
 matplotlib.use("Agg")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

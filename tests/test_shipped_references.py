@@ -4,9 +4,9 @@ import pytest
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
-from trajopt.audit import audit
-from trajopt.facts import check_facts
-from trajopt.settings import build_settings
+from trajopt.formulation.settings import build_settings
+from trajopt.outputs.audit import audit
+from trajopt.outputs.facts import check_facts
 
 MANOEUVRES = ["SO", "RO", "OD", "OU"]
 

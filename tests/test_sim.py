@@ -8,7 +8,7 @@ from ollie_env.env import ENV_SIM_CONFIG
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
-from trajopt.dynamics import forward_dynamics
+from trajopt.formulation.dynamics import forward_dynamics
 
 P = SkaterParams()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from trajopt.solve import _Progress
+from trajopt.solver.nlp import Progress
 
 
 def test_progress_callback_stops_ipopt_once_jp_exceeds_the_limit():
@@ -13,7 +13,7 @@ def test_progress_callback_stops_ipopt_once_jp_exceeds_the_limit():
     # "J_P" of this toy problem: the first variable, which IPOPT takes from -1.2 to 1
     # along Rosenbrock's valley in some 20 iterations
     jp = ca.Function("J_P", [x], [x[0]])
-    callback = _Progress("watch", 2, 0, 0, jp, np.zeros(0), np.zeros(0), None, 1, abort_jp=0.0)
+    callback = Progress("watch", 2, 0, 0, jp, np.zeros(0), np.zeros(0), None, 1, abort_jp=0.0)
     nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2}
     opts = {"iteration_callback": callback, "ipopt.print_level": 0, "print_time": False}
     solver = ca.nlpsol("toy", "ipopt", nlp, opts)
@@ -26,7 +26,7 @@ def test_progress_callback_stops_ipopt_once_jp_exceeds_the_limit():
 def test_progress_callback_without_a_limit_lets_ipopt_finish():
     x = ca.SX.sym("x", 2)
     jp = ca.Function("J_P", [x], [x[0]])
-    callback = _Progress("watch", 2, 0, 0, jp, np.zeros(0), np.zeros(0), None, 1)
+    callback = Progress("watch", 2, 0, 0, jp, np.zeros(0), np.zeros(0), None, 1)
     nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2}
     opts = {"iteration_callback": callback, "ipopt.print_level": 0, "print_time": False}
     solver = ca.nlpsol("toy", "ipopt", nlp, opts)

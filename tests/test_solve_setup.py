@@ -8,21 +8,22 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from trajopt import solve as solve_module
-from trajopt.guess import initial_guess
-from trajopt.problem import transcribe
-from trajopt.schedule import schedule_from_guess
-from trajopt.settings import build_settings
+from trajopt.formulation.problem import transcribe
+from trajopt.formulation.schedule import schedule_from_guess
+from trajopt.formulation.settings import build_settings
+from trajopt.solver import nlp as nlp_module
+from trajopt.solver import solve as solve_module
+from trajopt.solver.guess import initial_guess
 
 
-def _toy() -> solve_module._Compiled:
+def _toy() -> nlp_module.CompiledNLP:
     """Rosenbrock's function under a disc constraint, as a compiled problem."""
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 1)
     nlp = {"x": x, "p": p, "f": p * (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2,
            "g": x[0] ** 2 + x[1] ** 2}  # fmt: skip
     jp = ca.Function("J_P", [x], [x[0] * 0])
     function = ca.Function("nlp", [x, p], [nlp["f"], nlp["g"]])
-    return solve_module._Compiled(None, nlp, function, jp)
+    return nlp_module.CompiledNLP(None, nlp, function, jp)
 
 
 def test_solvers_after_the_first_reuse_its_derivatives_and_agree():
@@ -50,19 +51,19 @@ def test_a_schedule_changes_bounds_only(manoeuvre):
     """Every stage shares one NLP: the scheduled variants differ from the full problem in bounds."""
     params, settings = build_settings(manoeuvre, {})
     full = transcribe(params, settings)
-    expressions = solve_module._compile(full).function
+    expressions = nlp_module.compile_problem(full).function
     rng = np.random.default_rng(0)
     x, p = rng.uniform(0.1, 1.0, full.variables.size), [1.0, 0.05, 1.0, 1.0]
     schedule = schedule_from_guess(params, settings, initial_guess(params, settings))
     for coulomb in (False, True):
         mode = dataclasses.replace(schedule, coulomb=coulomb)
         variant = transcribe(params, settings, mode)
-        bounds = solve_module._scheduled_bounds(full, mode)
-        same = solve_module._compile(variant).function
+        bounds = nlp_module.scheduled_bounds(full, mode)
+        same = nlp_module.compile_problem(variant).function
         for a, b in zip(expressions(x, p), same(x, p)):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         # the schedule closes gaps (equality rows) and fixes the forces it switches off
-        free = solve_module._Bounds.of(full)
+        free = nlp_module.Bounds.of(full)
         assert np.sum(bounds.lbg == bounds.ubg) > np.sum(free.lbg == free.ubg)
         assert np.sum(bounds.lbx == bounds.ubx) > np.sum(free.lbx == free.ubx)
         smooth = _group_slice(full, "smooth_friction")
@@ -165,7 +166,7 @@ def test_accelerations_are_the_velocity_steps_the_pop_node_from_the_impact():
 
 def test_a_warm_start_puts_the_references_pop_and_peak_on_this_problems_nodes():
     from ollie_env.reference import ReferenceMotion
-    from trajopt.warm_start import guess_from_reference
+    from trajopt.solver.warm_start import guess_from_reference
 
     ref = ReferenceMotion.load("ollie_env/references/so.npz")
     p, s = build_settings("SO", {"nodes": 80})

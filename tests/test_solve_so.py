@@ -5,8 +5,8 @@ import pytest
 
 from ollie_env import metrics
 from ollie_env.reference import ReferenceMotion
-from trajopt.audit import audit
 from trajopt.cli import main
+from trajopt.outputs.audit import audit
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from trajopt.study_space import build_space, parse_grid, parse_range
+from trajopt.studies.space import build_space, parse_grid, parse_range
 
 pytest.importorskip("ray")
 
@@ -158,7 +158,7 @@ def test_the_same_command_runs_on_a_ray_cluster_started_here(tmp_path):
 def test_report_draws_a_study_with_its_failures(tmp_path):
     import json
 
-    from trajopt.study import write_results
+    from trajopt.studies.runner import write_results
 
     study = tmp_path / "study"
     study.mkdir()
@@ -199,7 +199,7 @@ def test_report_draws_a_study_with_its_failures(tmp_path):
 
 
 def test_continuation_picks_the_nearest_solved_neighbour(tmp_path):
-    from trajopt.study import REFS, nearest_solved
+    from trajopt.studies.runner import REFS, nearest_solved
 
     (tmp_path / REFS).mkdir()
     for name in ("a.npz", "b.npz", "c.npz"):

@@ -12,10 +12,15 @@ from pathlib import Path
 from ollie_env import metrics
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
-
-from .interrupt import Interrupted, handle_stop_signals
-from .outputs import check_writable
-from .settings import IMPACT_MAPS, MANOEUVRES, OBJECTIVES, build_settings, load_config_file
+from trajopt.formulation.settings import (
+    IMPACT_MAPS,
+    MANOEUVRES,
+    OBJECTIVES,
+    build_settings,
+    load_config_file,
+)
+from trajopt.outputs.files import check_writable
+from trajopt.solver.interrupt import Interrupted, handle_stop_signals
 
 
 def _parse_sets(items: list[str]) -> dict[str, str]:
@@ -168,9 +173,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .export import solution_reference
-    from .solve import solve, solve_cold
-    from .warm_start import guess_from_reference
+    from trajopt.outputs.export import solution_reference
+    from trajopt.solver.solve import solve, solve_cold
+    from trajopt.solver.warm_start import guess_from_reference
 
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
@@ -245,7 +250,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     ref.save(args.out)
     print(f"wrote {args.out}")
     if args.figures:
-        from .report import write_figures
+        from trajopt.outputs.report import write_figures
 
         for path in write_figures(ref, args.figures, animation=True):
             print(f"wrote {path}")
@@ -254,7 +259,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def _check_memory(settings, allow_large: bool) -> None:
     """Refuse a problem whose estimated memory is over half of what the machine has."""
-    from .settings import estimated_memory_gb
+    from trajopt.formulation.settings import estimated_memory_gb
 
     need = estimated_memory_gb(settings)
     try:
@@ -269,7 +274,7 @@ def _check_memory(settings, allow_large: bool) -> None:
 
 
 def cmd_audit(args: argparse.Namespace) -> int:
-    from .audit import TOLERANCES, audit
+    from trajopt.outputs.audit import TOLERANCES, audit
 
     worst = 0
     for path in args.references:
@@ -286,8 +291,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     from ollie_env.replay import TrackingGains, replay
-
-    from .check import (
+    from trajopt.outputs.check import (
         ONE_STEP_MAX,
         ONE_STEP_P90,
         check_reference,
@@ -328,8 +332,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .study import run_study
-    from .study_space import build_space
+    from trajopt.studies.runner import run_study
+    from trajopt.studies.space import build_space
 
     if args.workers < 1:
         raise ValueError(f"--workers must be at least 1, got {args.workers}")
@@ -366,8 +370,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import write_report
-    from .study_report import is_study, write_study_report
+    from trajopt.outputs.report import write_report
+    from trajopt.studies.report import is_study, write_study_report
 
     start = time.perf_counter()
     check_writable(args.out / "summary.md", "--out")

@@ -27,8 +27,7 @@ import casadi as ca
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, NU, U_DOF, SkaterParams
-
-from .design import design_inputs
+from trajopt.formulation.design import design_inputs
 
 
 def energies(q, dq, p: SkaterParams):

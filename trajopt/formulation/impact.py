@@ -18,7 +18,7 @@ velocities of the back and front wheel and the tail (world ``y``, the ground
 is level where they touch it) and of the back and front foot relative to the
 deck (the rate of their height above the deck); the two tangential rows are
 the feet's slip along the deck. Their transposes map impulses to generalised
-impulses exactly as :func:`trajopt.dynamics.generalised_forces` maps forces:
+impulses exactly as :func:`trajopt.formulation.dynamics.generalised_forces` maps forces:
 a foot-deck impulse acts on the foot and, opposite, on the board at the
 foot's own point.
 
@@ -38,8 +38,7 @@ import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
-
-from .design import design_inputs
+from trajopt.formulation.design import design_inputs
 
 #: normal rows of the impact, in this order; the last two also have a slip row
 IMPACT_CONTACTS = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
@@ -243,7 +242,7 @@ def model_impact(
     Contacts whose gap is below ``closed_tol`` [m] take part; ``ground_height``
     (3,) is the ground under the wheels and the tail (default level ground at 0).
     """
-    from .dynamics import eom_functions
+    from trajopt.formulation.dynamics import eom_functions
 
     height, jn, jt = (np.asarray(v) for v in contact_rows(p)(q))
     gap = height.ravel().copy()
@@ -273,7 +272,7 @@ def impact_errors(
     energy gained [J] (0 when it is lost, as it must be), and the largest
     violation of the contact rules [N s, m/s or N s m/s].
     """
-    from .dynamics import eom_functions, mass_scale
+    from trajopt.formulation.dynamics import eom_functions, mass_scale
 
     _, jn, jt = (np.asarray(v) for v in contact_rows(p)(q))
     mass = np.asarray(eom_functions(p)["mass_matrix"](q))

@@ -12,7 +12,7 @@ smooth step of node ``k`` (efforts, contact forces, gravity, with velocity
 Three maps (``ProblemSettings.impact``):
 
 - ``"system"`` (default): the whole skater and board, see
-  :mod:`trajopt.impact`; the impulses are variables, the contact modes
+  :mod:`trajopt.formulation.impact`; the impulses are variables, the contact modes
   complementarity products (always penalised: no schedule fixes them).
 - ``"board"``: the board alone, frictionless Newton restitution at the tail
   through the board's mass matrix (the rider's velocities do not change).
@@ -23,25 +23,20 @@ Impulses are variables in BW x master step (``N s / (BW * master_step)``), of
 order one. Every map adds the same derived quantities, so the export does not
 care which one ran: ``impact_dq`` (NQ, 1) the velocity after [m/s, rad/s],
 ``impact_normal`` (5, 1) and ``impact_tangential`` (2, 1) the impulses [N s]
-(:data:`trajopt.impact.IMPACT_CONTACTS` order; tangential on the feet, along
+(:data:`trajopt.formulation.impact.IMPACT_CONTACTS` order; tangential on the feet, along
 the deck).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import casadi as ca
 import numpy as np
 
 from ollie_env.model import NQ
-
-from . import contacts
-from .dynamics import eom_functions, mass_scale
-from .impact import FOOT_ROWS, TAIL_ROW, contact_rows, restitutions
-
-if TYPE_CHECKING:
-    from .problem import OllieProblem
+from trajopt.formulation import contacts
+from trajopt.formulation.dynamics import eom_functions, mass_scale
+from trajopt.formulation.impact import FOOT_ROWS, TAIL_ROW, contact_rows, restitutions
+from trajopt.formulation.ollie_problem import OllieProblem
 
 ACC_MAX_G = 200.0  # bound on the paper map's pop-node acceleration [g]
 IMPULSE_MAX = 50.0  # bound on each impulse variable [BW x master step]
@@ -168,8 +163,7 @@ def impact_guess(prob_settings, p, q_k: np.ndarray, dq_k: np.ndarray) -> dict[st
     """
     from ollie_env import kinematics as kin
     from ollie_env.ground import Ground
-
-    from .impact import model_impact
+    from trajopt.formulation.impact import model_impact
 
     s = prob_settings
     ground = Ground.from_settings(s.to_dict())

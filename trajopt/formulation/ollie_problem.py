@@ -1,6 +1,6 @@
 """The NLP of one manoeuvre as data: variables, constraints, objective parts.
 
-:func:`trajopt.problem.transcribe` fills one; the impact map, the solver and
+:func:`trajopt.formulation.problem.transcribe` fills one; the impact map, the solver and
 the export read it.
 """
 
@@ -13,10 +13,9 @@ import casadi as ca
 import numpy as np
 
 from ollie_env.model import SkaterParams
-
-from .design import BoardDesign
-from .nlp_blocks import Constraints, DecisionVariables
-from .settings import ProblemSettings
+from trajopt.formulation.design import BoardDesign
+from trajopt.formulation.nlp_blocks import Constraints, DecisionVariables
+from trajopt.formulation.settings import ProblemSettings
 
 
 @dataclass
@@ -45,7 +44,7 @@ class OllieProblem:
         }
     )
 
-    #: the board design (None: the board is fixed), see :mod:`trajopt.design`
+    #: the board design (None: the board is fixed), see :mod:`trajopt.formulation.design`
     design: BoardDesign | None = None
     #: the params the per-node functions are built from (SX design symbols)
     node_params: Any = None

@@ -4,31 +4,27 @@ Decision variables live on N nodes; the dynamics are enforced with
 semi-implicit Euler (paper eqs. 2-3) and per-node step factors ``h_n``. Forces
 are decision variables in body weights (BW) and accelerations (expressions of
 the velocities, see :func:`node_accelerations`) in g, so the NLP sees numbers
-of order one. Contacts come from :mod:`trajopt.contacts`; the
-manoeuvre's boundary conditions from :class:`trajopt.settings.ProblemSettings`.
+of order one. Contacts come from :mod:`trajopt.formulation.contacts`; the
+manoeuvre's boundary conditions from :class:`trajopt.formulation.settings.ProblemSettings`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.ground import Ground
 from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
-
-from . import contacts
-from .design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
-from .dynamics import eom_functions, mass_scale
-from .impact_nlp import add_impact
-from .nlp_blocks import Constraints, DecisionVariables
-from .settings import ProblemSettings
-
-if TYPE_CHECKING:
-    from .schedule import ContactSchedule
+from trajopt.formulation import contacts
+from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
+from trajopt.formulation.dynamics import eom_functions, mass_scale
+from trajopt.formulation.impact_nlp import add_impact
+from trajopt.formulation.nlp_blocks import DecisionVariables
+from trajopt.formulation.ollie_problem import OllieProblem
+from trajopt.formulation.schedule import ContactSchedule
+from trajopt.formulation.settings import ProblemSettings
 
 
 def eom_row_scale(p: SkaterParams) -> np.ndarray:
@@ -105,75 +101,12 @@ def _next(x):
     return ca.horzcat(x[:, 1:], x[:, -1])
 
 
-@dataclass
-class OllieProblem:
-    """The NLP of one manoeuvre: variables, constraints, objective parts."""
-
-    params: SkaterParams
-    settings: ProblemSettings
-    variables: DecisionVariables = field(default_factory=DecisionVariables)
-    constraints: Constraints = field(default_factory=Constraints)
-    products: dict[str, ca.MX] = field(default_factory=dict)
-    objective_parts: dict[str, ca.MX] = field(default_factory=dict)
-    extra_outputs: dict[str, ca.MX] = field(default_factory=dict)
-    #: per-node quantities that are expressions, not variables: "acc" (NQ, N) [g]
-    derived: dict[str, ca.MX] = field(default_factory=dict)
-    #: NLP parameters (changed between stages without rebuilding the solver)
-    parameters: dict[str, ca.MX] = field(
-        default_factory=lambda: {
-            "penalty_scale": ca.MX.sym("penalty_scale"),
-            "friction_smoothing": ca.MX.sym("friction_smoothing"),
-            # 1 where friction follows the smooth law, 0 elsewhere
-            "smooth_friction": ca.MX.sym("smooth_friction"),
-            # 1: the wheel, step, foot-contact and hard-stop products are
-            # penalised (unscheduled contacts); 0: a schedule fixes them
-            "unscheduled_contacts": ca.MX.sym("unscheduled_contacts"),
-        }
-    )
-
-    #: the board design (None: the board is fixed), see :mod:`trajopt.design`
-    design: BoardDesign | None = None
-    #: the params the per-node functions are built from (SX design symbols)
-    node_params: Any = None
-    #: the params for expressions written in the NLP's graph (MX design variable)
-    model: Any = None
-    #: extra arguments of every per-node function call: the design variable, or none
-    design_args: list = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        if self.node_params is None:
-            self.node_params = self.params
-        if self.model is None:
-            self.model = self.params
-
-    @property
-    def bw(self) -> float:
-        return self.params.body_weight
-
-    def designed_params(self, values: dict[str, np.ndarray]) -> SkaterParams:
-        """The solution's board: the base params with the design's values."""
-        if self.design is None:
-            return self.params
-        return self.design.params(values["design"])
-
-    def with_derived(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """``values`` (variable blocks by name) with the :attr:`derived` quantities added."""
-        derived = ca.Function("derived", [self.variables.vector()], list(self.derived.values()))
-        outputs = derived.call([self.variables.pack(values)])
-        return {**values, **{n: np.asarray(v) for n, v in zip(self.derived, outputs)}}
-
-
-def ground_heights(s: ProblemSettings) -> tuple[float, float]:
-    """Ground height before and after the step edge [m]."""
-    return Ground.from_settings(s.to_dict()).levels()
-
-
 def transcribe(
     p: SkaterParams, s: ProblemSettings, schedule: ContactSchedule | None = None
 ) -> OllieProblem:
     """Build the NLP for parameters ``p`` and settings ``s``.
 
-    With a ``schedule`` (see :mod:`trajopt.schedule`) the contacts follow it
+    With a ``schedule`` (see :mod:`trajopt.formulation.schedule`) the contacts follow it
     instead of complementarity: the relaxed problem of a cold start's first
     stage. A schedule changes bounds only: both variants share the variables,
     the constraint rows and the expressions, so one compiled NLP serves both
@@ -245,7 +178,7 @@ def transcribe(
     geo = fn.geometry.map(N)
     gx, gy, along, above, slip = geo(q, dq, *mapped)
     _, _, _, _, slip_after = geo(_next(q), _next(dq), *mapped)
-    h_before, h_after = ground_heights(s)
+    h_before, h_after = s.ground_levels()
     if s.has_step:
         ahead = V.add("step_ahead", 4, N, 0, 10)
         behind = V.add("step_behind", 4, N, 0, 10)

@@ -3,7 +3,7 @@
 The full problem leaves every contact unscheduled (complementarity). From a
 cold start, IPOPT finds it far more reliably when it first solves a smooth,
 *mode-scheduled* relaxation: the wheels and feet are in contact exactly where
-the kinematic sketch (:mod:`trajopt.guess`) says, friction may take any value
+the kinematic sketch (:mod:`trajopt.solver.guess`) says, friction may take any value
 inside its cone, and the hard stops are unused. The relaxed solution is
 dynamically consistent, so it is a good warm start for the unscheduled
 problem, which then chooses its own contact sequence.
@@ -17,9 +17,7 @@ import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
-
-from .problem import ground_heights
-from .settings import ProblemSettings
+from trajopt.formulation.settings import ProblemSettings
 
 EDGE_MARGIN = 0.3  # m: airborne points this close to a step-up edge may be on either side
 CONTACT_GAP = 1e-3  # m: a sketch point this close to its surface is in contact
@@ -52,7 +50,7 @@ def schedule_from_guess(
     q = guess["q"].T
     k = kin.evaluate(p, q)
     points = k["ground"]  # (N, 4, 2)
-    h_before, h_after = ground_heights(s)
+    h_before, h_after = s.ground_levels()
     ahead = points[:, :, 0] > s.step_edge_x if s.has_step else np.zeros(points.shape[:2], bool)
     ground = np.where(ahead, h_after, h_before)
     gap = points[:, :, 1] - ground

@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ollie_env.ground import Ground
 from ollie_env.model import NQ, SkaterParams
 from ollie_env.reference import MANOEUVRES
-
-from .design import parse_design
+from trajopt.formulation.design import parse_design
 
 NODES_MAX = 2000  # the most nodes a problem may have
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
@@ -77,7 +77,7 @@ class ProblemSettings:
     #: weight of J_F + J_tau + J_C under the height objective [m per BW^2 s]
     height_effort_weight: float = 0.05
     #: board geometry the optimiser chooses, comma-separated keys of
-    #: trajopt.design.DESIGN_BOUNDS ("": the board is given)
+    #: trajopt.formulation.design.DESIGN_BOUNDS ("": the board is given)
     design: str = ""
 
     def __post_init__(self) -> None:
@@ -162,6 +162,10 @@ class ProblemSettings:
         if self.leg_extension_rate_max is not None:
             v_hi[[8, 10]] = np.minimum(v_hi[[8, 10]], self.leg_extension_rate_max)
         return v_hi
+
+    def ground_levels(self) -> tuple[float, float]:
+        """Ground height before and after the step edge [m]."""
+        return Ground.from_settings(self.to_dict()).levels()
 
     def replace(self, **changes: Any) -> ProblemSettings:
         return dataclasses.replace(self, **changes)

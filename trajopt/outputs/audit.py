@@ -15,11 +15,10 @@ import numpy as np
 from ollie_env import kinematics as kin
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion
-
-from . import contacts
-from .dynamics import eom_functions
-from .impact import IMPACT_CONTACTS, impact_errors
-from .problem import eom_row_scale
+from trajopt.formulation import contacts
+from trajopt.formulation.dynamics import eom_functions
+from trajopt.formulation.impact import IMPACT_CONTACTS, impact_errors
+from trajopt.formulation.problem import eom_row_scale
 
 TOLERANCES = {
     "eom": 1e-5,  # scaled residual (acceleration in g)

@@ -9,9 +9,8 @@ from ollie_env import kinematics as kin
 from ollie_env.ground import Ground
 from ollie_env.model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES, U_NAMES, SkaterParams
 from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
-
-from .impact import FOOT_ROWS, IMPACT_CONTACTS
-from .settings import ProblemSettings
+from trajopt.formulation.impact import FOOT_ROWS, IMPACT_CONTACTS
+from trajopt.formulation.settings import ProblemSettings
 
 CONTACT_NAMES = GROUND_POINTS + FEET
 
@@ -34,7 +33,7 @@ def reference_from_values(
     """Build the reference arrays from the NLP's variable blocks (BW-scaled forces).
 
     ``values`` also holds the derived accelerations "acc" (NQ, N) [g]; see
-    :meth:`trajopt.problem.OllieProblem.with_derived`.
+    :meth:`trajopt.formulation.problem.OllieProblem.with_derived`.
     """
     bw = p.body_weight
     q, dq = values["q"].T, values["dq"].T
@@ -163,12 +162,12 @@ def _spin_velocity(omega: np.ndarray, rel: np.ndarray) -> np.ndarray:
 
 
 def solution_reference(p: SkaterParams, s: ProblemSettings, result, **extra) -> ReferenceMotion:
-    """The reference of a :class:`trajopt.solve.SolveResult`, with its statistics and facts.
+    """The reference of a :class:`trajopt.solver.solve.SolveResult`, with its statistics and facts.
 
     ``meta.solver.solved`` is True when IPOPT succeeded, J_P is below tolerance
     and every fact of the manoeuvre holds.
     """
-    from .facts import check_facts
+    from trajopt.outputs.facts import check_facts
 
     stats = {
         "status": result.status,

@@ -8,8 +8,7 @@ import numpy as np
 
 from ollie_env import metrics
 from ollie_env.reference import ReferenceMotion
-
-from .settings import ProblemSettings
+from trajopt.formulation.settings import ProblemSettings
 
 POSITION_TOL = 0.01  # m
 VELOCITY_TOL = 0.02  # m/s or rad/s

@@ -13,10 +13,8 @@ import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, SkaterParams
-
-from .impact_nlp import impact_guess
-from .problem import ground_heights
-from .settings import ProblemSettings
+from trajopt.formulation.impact_nlp import impact_guess
+from trajopt.formulation.settings import ProblemSettings
 
 STAND_HIP_HEIGHT = 0.72  # m, pelvis above the deck in the sketch
 
@@ -53,7 +51,7 @@ def board_sketch(p: SkaterParams, s: ProblemSettings, shift: int = 0) -> np.ndar
     T = s.master_step * (s.nodes - 1)
     t = n * s.master_step
     half_wb, hc = p.wheelbase / 2, p.ground_clearance
-    h_before, h_after = ground_heights(s)
+    h_before, h_after = s.ground_levels()
     speed = 0.0
     if s.final_back_wheel_x_min is not None:
         speed = min(
@@ -186,6 +184,6 @@ def initial_guess(
         rel = gx - s.step_edge_x
         guess["step_ahead"] = np.maximum(rel, 0)
         guess["step_behind"] = np.maximum(-rel, 0)
-        h_before, h_after = ground_heights(s)
+        h_before, h_after = s.ground_levels()
         guess["ground_height"] = np.where(rel < 0, h_before, h_after)
     return guess

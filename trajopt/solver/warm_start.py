@@ -7,9 +7,8 @@ import numpy as np
 from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
-
-from .impact_nlp import impact_guess
-from .settings import ProblemSettings
+from trajopt.formulation.impact_nlp import impact_guess
+from trajopt.formulation.settings import ProblemSettings
 
 
 def guess_from_reference(

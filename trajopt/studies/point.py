@@ -50,7 +50,7 @@ def solve_point(
     that reference (continuation) and falls back to a cold start if it does
     not solve; the row's ``start`` column says which start gave the result.
     """
-    from .interrupt import STOP, Interrupted
+    from trajopt.solver.interrupt import STOP, Interrupted
 
     start = time.perf_counter()
     row: dict[str, Any] = {**point, **dict.fromkeys(RESULT_COLUMNS, "")}
@@ -60,9 +60,9 @@ def solve_point(
     timer.daemon = True
     timer.start()
     try:
-        from .export import solution_reference
-        from .settings import build_settings
-        from .solve import solve_cold
+        from trajopt.outputs.export import solution_reference
+        from trajopt.formulation.settings import build_settings
+        from trajopt.solver.solve import solve_cold
 
         params, settings = build_settings(manoeuvre, {**fixed, **point})
         result = None
@@ -94,8 +94,8 @@ def _solve_warm(params, settings, warm_path: str):
     """The staged solve from a neighbour's reference (None if it cannot be read)."""
     from ollie_env.reference import ReferenceMotion
 
-    from .solve import solve
-    from .warm_start import guess_from_reference
+    from trajopt.solver.solve import solve
+    from trajopt.solver.warm_start import guess_from_reference
 
     try:
         warm = ReferenceMotion.load(warm_path)
@@ -105,7 +105,7 @@ def _solve_warm(params, settings, warm_path: str):
 
 
 def _time_up() -> None:
-    from .interrupt import STOP
+    from trajopt.solver.interrupt import STOP
 
     STOP.signum = signal.SIGALRM  # ends IPOPT at its next iteration
 

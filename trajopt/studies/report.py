@@ -15,7 +15,7 @@ import numpy as np
 
 from ollie_env.atomic import atomic_path, write_text_atomic
 
-from .study import RESULTS_FILE, STUDY_FILE, read_results
+from trajopt.studies.runner import RESULTS_FILE, STUDY_FILE, read_results
 
 RESPONSES = {
     "peak_wheel_height_m": "lower wheel's peak [m]",

@@ -25,9 +25,9 @@ from typing import Any
 
 from ollie_env.atomic import write_text_atomic
 
-from .interrupt import STOP
-from .study_point import RESULT_COLUMNS, solve_point
-from .study_space import StudySpace
+from trajopt.solver.interrupt import STOP
+from trajopt.studies.point import RESULT_COLUMNS, solve_point
+from trajopt.studies.space import StudySpace
 
 STUDY_FILE, RESULTS_FILE, REFS = "study.json", "results.csv", "refs"
 #: a task still running this long after its own time limit is cancelled

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .settings import build_settings
+from trajopt.formulation.settings import build_settings
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""Solving the NLP: initial guesses, warm starts, the staged IPOPT solve and its interruption."""

@@ -1,0 +1,111 @@
+"""The stages of a solve: what each IPOPT run solves, and with which options.
+
+A cold start first solves the mode-scheduled relaxation (contacts where the
+sketch has them; friction smoothed, then exact), then the unscheduled problem
+from there (:data:`DEFAULT_STAGES`). A new stage is one more entry; how a
+solve moves from one stage to the next is :class:`trajopt.solver.solve.StagedSolve`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+COMPLEMENTARITY_TOL = 1e-6
+WARM_MU_INIT = 1e-8
+WARM_INIT = "yes"
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One IPOPT run.
+
+    ``scheduled`` stages solve the mode-scheduled relaxation (contacts read off
+    the guess) with friction either smooth (``friction_smoothing`` > 0, a tanh
+    law of the slip) or exact Coulomb complementarity (``friction_smoothing`` =
+    0). Unscheduled stages solve the full problem.
+    """
+
+    scheduled: bool
+    max_iter: int
+    tol: float
+    friction_smoothing: float = 0.0  # m/s; 0: Coulomb complementarity
+    penalty_scale: float = 1.0  # multiplies alpha
+    skip_if_solved: bool = False  # skip when an unscheduled stage already solved it
+    acceptable_tol: float = 1e-6  # IPOPT's acceptable (optimality) tolerance
+    #: abandon the stage once J_P exceeds this: it started from a complementary
+    #: point and diverged (SO's unscheduled stage reached J_P = 5 by iteration
+    #: 100 and wandered between 5e-4 and 180 for its remaining 1,400 iterations)
+    abort_jp: float = float("inf")
+
+
+DEFAULT_STAGES = (
+    Stage(True, 300, 1e-4, friction_smoothing=0.5),
+    Stage(True, 300, 1e-4, friction_smoothing=0.15),
+    Stage(True, 300, 1e-6, friction_smoothing=0.05),
+    Stage(True, 300, 1e-6, friction_smoothing=0.01),
+    Stage(True, 300, 1e-6, friction_smoothing=0.002),
+    # optimality to 1e-6, not IPOPT's default 1e-8: past 1e-6 the objective
+    # creeps (SO: 410 iterations instead of 150 for a 0.02 % lower objective)
+    Stage(True, 2000, 1e-6, acceptable_tol=1e-3),
+    # 500 iterations: in the 84-solve benchmark this stage converged within 287
+    # or not at all; past that it wandered at J_P ~ 1e-4 for its 1,500
+    Stage(False, 500, 1e-8, abort_jp=1.0),
+    # abandoned once J_P passes 30: the four SO solves this stage rescued
+    # peaked at J_P = 7.9, 0.3, 1e-4 and 7e-5; the default SO solve passed 1 by
+    # iteration 59 and reached 347, and used to spend all 500 iterations
+    Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True, abort_jp=30.0),
+)
+
+
+def stage_mode(stage: Stage) -> str:
+    """The problem variant a stage solves: "smooth", "coulomb" or "unscheduled"."""
+    if not stage.scheduled:
+        return "unscheduled"
+    return "coulomb" if stage.friction_smoothing == 0 else "smooth"
+
+
+def stage_label(index: int, stage: Stage) -> str:
+    """How progress output and the stage log name stage ``index`` (from 0)."""
+    mode = stage_mode(stage)
+    if mode == "unscheduled":
+        kind = "unscheduled"
+    elif mode == "coulomb":
+        kind = "scheduled, Coulomb friction"
+    else:
+        kind = f"scheduled, smooth friction {stage.friction_smoothing:g} m/s"
+    return f"stage {index + 1} ({kind})"
+
+
+def ipopt_options(stage: Stage, warm: bool) -> dict:
+    opts = {
+        "ipopt.max_iter": stage.max_iter,
+        "ipopt.tol": stage.tol,
+        "ipopt.constr_viol_tol": 1e-6,
+        "ipopt.compl_inf_tol": stage.tol,
+        "ipopt.acceptable_tol": stage.acceptable_tol,
+        "ipopt.acceptable_iter": 10,
+        "ipopt.acceptable_compl_inf_tol": 1e-9,
+        "ipopt.acceptable_constr_viol_tol": 1e-7,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",  # no banner
+        "ipopt.linear_solver": "mumps",
+        "ipopt.mu_strategy": "adaptive" if stage.scheduled else "monotone",
+        "ipopt.bound_relax_factor": 0.0,
+        "print_time": False,
+    }
+    # a stage that follows another starts from its point: IPOPT's warm start
+    # keeps it (the default start pushes every variable 1 % into its bounds
+    # and restarts the barrier at mu = 0.1; SO's scheduled-Coulomb stage then
+    # took 952 iterations instead of 153, to the same objective)
+    if warm:
+        opts.update(
+            {
+                "ipopt.warm_start_init_point": WARM_INIT,
+                "ipopt.mu_init": WARM_MU_INIT if not stage.scheduled else 1e-4,
+                "ipopt.warm_start_bound_push": 1e-8,
+                "ipopt.warm_start_mult_bound_push": 1e-8,
+                "ipopt.bound_push": 1e-8,
+                "ipopt.bound_frac": 1e-8,
+            }
+        )
+    return opts
