@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import math
-import operator
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -15,86 +13,51 @@ from gymnasium import spaces
 
 from . import features as ft
 from .control import TrackingGains
+from .env_spec import (
+    CONTACT_NAMES,
+    CONTACT_TOL,
+    DEFAULT_REWARD_SCALES,
+    DEFAULT_REWARD_WEIGHTS,
+    ENV_SIM_CONFIG,
+    FALL_PELVIS_DROP,
+    FALL_TORSO_TILT,
+    FLIP_ANGLE,
+    LOOKAHEAD,
+    LOST_BOARD_MARGIN,
+    OBS_SIZE,
+    OFF_BOARD_GAP,
+    PD_RANGE_HINGE,
+    PD_RANGE_LEG,
+    RESET_OPTIONS,
+    REWARD_TERMS,
+    Reading,
+    load_reference,
+    longest_run,
+    merge_weights,
+    observation_bounds,
+    wrap_angle,
+)
+from .env_tracking import TrackingTerms
 from .ground import Ground
 from .metrics import peak_wheel_height
 from .model import JOINT_DOFS, NU, U_IS_FORCE, SkaterParams
-from .reference import MANOEUVRES, ReferenceError, ReferenceMotion, shipped_reference_path
-from .sim import DECK_RADIUS, OllieSim, SimConfig
+from .reference import ReferenceError, ReferenceMotion
+from .sim import OllieSim, SimConfig
 from .success import ollie_outcome
 
-CONTACT_NAMES = ("back_wheel", "front_wheel", "tail", "back_foot", "front_foot")
-
-REWARD_TERMS = (
-    "pose",
-    "velocity",
-    "end_effector",
-    "board",
-    "board_velocity",
-    "com",
-    "contact",
-)
-#: Reward weights (they sum to one) and kernel scales: r_i = exp(-scale_i * e_i).
-DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
-    "pose": 0.20,
-    "velocity": 0.05,
-    "end_effector": 0.20,
-    "board": 0.25,
-    "board_velocity": 0.10,
-    "com": 0.10,
-    "contact": 0.10,
-}
-DEFAULT_REWARD_SCALES: dict[str, float] = {
-    "pose": 2.0,
-    "velocity": 0.1,
-    "end_effector": 400.0,
-    "board": 20.0,
-    "board_velocity": 0.5,
-    "com": 10.0,
-    "contact": 1.0,
-}
-#: PD mode: an action of +-1 moves a joint target this far from the reference.
-PD_RANGE_HINGE = 0.5  # rad
-PD_RANGE_LEG = 0.1  # m
-RESET_OPTIONS = frozenset({"node"})  # the keys reset(options=...) takes
-LOOKAHEAD = (1, 3)  # reference steps ahead in the observation
-OBS_SIZE = 50
-CONTACT_TOL = 3e-3  # m: a gap below this counts as touching
-OFF_BOARD_GAP = 0.10  # m: a foot this far above the deck (or past its ends) has left it
-LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stretch
-FALL_PELVIS_DROP = 0.25  # m below the reference's lowest pelvis height
-FALL_TORSO_TILT = math.radians(60.0)  # rad from vertical
-FLIP_ANGLE = math.radians(90.0)  # rad of board pitch
+__all__ = [
+    "CONTACT_NAMES",
+    "DEFAULT_REWARD_SCALES",
+    "DEFAULT_REWARD_WEIGHTS",
+    "ENV_SIM_CONFIG",
+    "OBS_SIZE",
+    "RESET_OPTIONS",
+    "REWARD_TERMS",
+    "OllieEnv",
+]
 
 
-@dataclass(slots=True)
-class _Reading:
-    """The simulator's state after a step, and what the task reads off it."""
-
-    rows: list[list[float]]  # per body [x, y, angle, vx, vy, omega], BODY_NAMES order
-    q: list[float]  # joint coordinates (JOINT_DOFS) [rad, m]
-    dq: list[float]  # their rates [rad/s, m/s]
-    gaps: list[float]  # back wheel, front wheel, tail, nose above the ground [m]
-    feet: list[tuple[float, float]]  # foot points in the deck frame [m]
-    contacts: tuple[bool, ...]  # CONTACT_NAMES order
-    features: list[float]  # tracking features (see OllieEnv._tracking_features)
-
-    def table(self) -> np.ndarray:
-        """The body rows as an array (B, 6)."""
-        return np.array(self.rows)
-
-
-#: Physics for learning: half the check's substeps, a sixth of its solver
-#: iterations and a spatial hash for the collision search (benchmarks/env_bench.py).
-#: Zero-action PD tracking from the first node stays within 1.0 cm (SO), 3.5 cm
-#: (RO), 5.5 cm (OD, which falls either way) and 1.1 cm (OU) board-centre RMS of
-#: the same run at the check's settings (20 substeps, 60 iterations); 20
-#: iterations came within 0.1, 3.0, 1.4 and 2.2 cm. The shipped policies, trained
-#: with 30 iterations and the tree, land about as often (SO 89 %, RO 96 % over
-#: seeds 0-99; with 20 iterations 89 % and 100 %; 8 substeps: 85 %, 87 %).
-ENV_SIM_CONFIG = SimConfig(substeps=10, iterations=10, spatial_hash_cell=2.0)
-
-
-class OllieEnv(gym.Env):
+class OllieEnv(TrackingTerms, gym.Env):
     """Track a reference ollie with a planar skater on a planar skateboard.
 
     ## Description
@@ -241,7 +204,7 @@ class OllieEnv(gym.Env):
         sim_config: SimConfig | None = None,
         landing_bonus: float = 0.0,
     ):
-        self.reference = _load_reference(manoeuvre, reference)
+        self.reference = load_reference(manoeuvre, reference)
         if action_mode not in ("pd", "effort"):
             raise ValueError(f"action_mode must be 'pd' or 'effort', got {action_mode!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -260,8 +223,10 @@ class OllieEnv(gym.Env):
         self.early_termination = bool(early_termination)
         self.obs_noise = float(obs_noise)
         self.render_mode = render_mode
-        self.reward_weights = _merge("reward_weights", DEFAULT_REWARD_WEIGHTS, reward_weights)
-        self.reward_scales = _merge("reward_scales", DEFAULT_REWARD_SCALES, reward_scales)
+        self.reward_weights = merge_weights(
+            "reward_weights", DEFAULT_REWARD_WEIGHTS, reward_weights
+        )
+        self.reward_scales = merge_weights("reward_scales", DEFAULT_REWARD_SCALES, reward_scales)
         self._scales = [self.reward_scales[n] for n in REWARD_TERMS]
         self._weights = [self.reward_weights[n] for n in REWARD_TERMS]
         base = SkaterParams.from_dict(self.reference.meta["params"]).to_dict()
@@ -280,7 +245,7 @@ class OllieEnv(gym.Env):
 
         self._prepare_reference()
         self.action_space = spaces.Box(-1.0, 1.0, (NU,), np.float32)
-        low, high = _observation_bounds()
+        low, high = observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._noise_mask = np.ones(len(low), bool)
         self._noise_mask[27:34] = False  # contact flags and phase are exact
@@ -329,7 +294,7 @@ class OllieEnv(gym.Env):
         pelvis = self.ref_pos[:, ft.PELVIS]
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
         self.reference_peak = peak_wheel_height(ref)
-        self.max_off_board = _longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN
+        self.max_off_board = longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN
         self.last_node = last = ref.nodes - 1
         before, after = self.ground.levels()
         self._step_rise = after - before
@@ -507,90 +472,13 @@ class OllieEnv(gym.Env):
             )
         ]
 
-    def _tracking_features(
-        self,
-        rows: list[list[float]],
-        q: list[float],
-        dq: list[float],
-        feet: list[tuple[float, float]],
-    ) -> list[float]:
-        """The 22 quantities the reward compares with the reference, one term's after another.
-
-        Joint coordinates (5) [rad, m], joint rates (5) [rad/s, m/s], the feet in
-        the deck frame (4) [m], board x, y and half-deck-length * angle (3) [m],
-        board vx, vy and half-deck-length * omega (3) [m/s], and the rider's
-        centre of mass (2) [m].
-        """
-        half = self.params.deck_length / 2
-        bx, by, th, vx, vy, w = rows[ft.BOARD]
-        weights = self._com_weights  # the board's weight is zero
-        com_x = sum([c * r[0] for c, r in zip(weights, rows)])
-        com_y = sum([c * r[1] for c, r in zip(weights, rows)])
-        (f0x, f0y), (f1x, f1y) = feet
-        return [*q, *dq, f0x, f0y, f1x, f1y, bx, by, half * th, vx, vy, half * w, com_x, com_y]
-
-    def _read_rows(self, rows: list[list[float]]) -> tuple:
-        """Joint coordinates and rates, contact-point heights and the feet in the deck
-        frame of one body state (:mod:`ollie_env.features`): (q, dq, gaps, feet)."""
-        q, dq = ft.joint_coordinates_of_rows(self.params, rows)
-        gaps, feet = ft.contact_geometry_of_rows(self.params, self.ground, rows)
-        return q, dq, gaps, feet
-
-    def _read_state(self) -> _Reading:
-        rows = self.sim.state_rows()
-        q, dq, gaps, feet = self._read_rows(rows)
-        half = self.params.deck_length / 2
-        contacts = (
-            gaps[0] < CONTACT_TOL,
-            gaps[1] < CONTACT_TOL,
-            # a strike within the step counts, though the tail is up again
-            gaps[2] < DECK_RADIUS + CONTACT_TOL or self.sim.deck_strikes["tail"],
-            feet[0][1] < CONTACT_TOL and abs(feet[0][0]) <= half,
-            feet[1][1] < CONTACT_TOL and abs(feet[1][0]) <= half,
-        )
-        features = self._tracking_features(rows, q, dq, feet)
-        return _Reading(rows, q, dq, gaps, feet, contacts, features)
-
-    def _contacts_dict(self) -> dict[str, bool]:
-        return dict(zip(CONTACT_NAMES, self._state.contacts))
-
-    def _phase(self) -> float:
-        return self.node / self.last_node
-
-    def _squared_errors(self, state: _Reading) -> list[float]:
-        """Each tracking feature's squared difference from the reference node's."""
-        return [d * d for d in map(operator.sub, state.features, self._ref_features[self.node])]
-
-    def _reward_terms(self, state: _Reading, sq: list[float]) -> dict[str, float]:
-        """Each term's kernel ``exp(-scale * squared error)`` against the reference node.
-
-        ``sq`` is :meth:`_squared_errors` of ``state``."""
-        errors = (  # each term's squares summed, written out: this runs every step
-            sq[0] + sq[1] + sq[2] + sq[3] + sq[4],
-            sq[5] + sq[6] + sq[7] + sq[8] + sq[9],
-            sq[10] + sq[11] + sq[12] + sq[13],
-            sq[14] + sq[15] + sq[16],
-            sq[17] + sq[18] + sq[19],
-            sq[20] + sq[21],
-            float(sum(map(operator.ne, state.contacts, self._ref_touching[self.node]))),
-        )
-        exp = math.exp
-        return dict(zip(REWARD_TERMS, [exp(-s * e) for s, e in zip(self._scales, errors)]))
-
-    @staticmethod
-    def _tracking_error(sq: list[float]) -> dict[str, float]:
-        """Board-centre distance [m] and joint-coordinate RMS [rad, m] from the reference,
-        from the features' squared differences (:meth:`_squared_errors`)."""
-        pose = (sq[0] + sq[1] + sq[2] + sq[3] + sq[4]) / 5
-        return {"board": math.sqrt(sq[14] + sq[15]), "pose": math.sqrt(pose)}
-
-    def _termination_reason(self, state: _Reading) -> str | None:
+    def _termination_reason(self, state: Reading) -> str | None:
         px, py = state.rows[ft.PELVIS][:2]
         if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
             return "pelvis too low"
-        if abs(_wrap(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
+        if abs(wrap_angle(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
             return "torso tilted past limit"
-        if abs(_wrap(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
+        if abs(wrap_angle(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
             return "board flipped"
         (back_along, back_normal), (front_along, front_normal) = state.feet
         off = self._off_deck(back_along, back_normal) and self._off_deck(front_along, front_normal)
@@ -608,93 +496,3 @@ class OllieEnv(gym.Env):
             self.reference_peak,
             fell=fell,
         )
-
-    def _observation(self) -> np.ndarray:
-        s = self._state
-        bx, by, tb, bvx, bvy, wb = s.rows[ft.BOARD]
-        px, py, tp, pvx, pvy, wp = s.rows[ft.PELVIS]
-        (f0x, f0y), (f1x, f1y) = s.feet
-        edge = self.ground.edge_x - bx if self.ground.height > 0 else 5.0
-        # per node, precomputed: the phase and the reference ahead; the board's
-        # own pose is subtracted from the reference's board pose
-        ahead_1, (x1, y1, a1), q_3, (x3, y3, a3) = self._node_features[self.node]
-        values = (
-            [
-                by - self.ground.level_at(bx), tb, bvx, bvy, wb,
-                px - bx, py - by, tp, pvx - bvx, pvy - bvy, wp,
-                *s.q, *s.dq, f0x, f0y, f1x, f1y, edge, self._step_rise, *s.contacts,
-                *ahead_1, x1 - bx, y1 - by, a1 - tb,
-                *q_3, x3 - bx, y3 - by, a3 - tb,
-            ]
-        )  # fmt: skip
-        if self.obs_noise > 0:
-            obs = np.array(values)
-            obs += self.np_random.normal(0.0, self.obs_noise, OBS_SIZE) * self._noise_mask
-            obs = obs.astype(np.float32)
-        else:  # each float rounded to float32 once, as the cast above rounds it
-            obs = np.array(values, dtype=np.float32)
-        # clip to the (float32) bounds: the same as clipping before the cast
-        space = self.observation_space
-        return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
-
-    def _safe_observation(self) -> np.ndarray:
-        return np.zeros(self.observation_space.shape, np.float32)
-
-
-def _observation_bounds() -> tuple[np.ndarray, np.ndarray]:
-    """Finite bounds of every observation entry (see the class docstring's table)."""
-    pos, ang, vel, spin = 5.0, 2 * np.pi, 50.0, 100.0
-    high = np.array(
-        [pos, ang, vel, vel, spin]  # board
-        + [pos, pos, ang, vel, vel, spin]  # pelvis
-        + [ang, ang, 1.0, ang, 1.0]  # joint coordinates (legs in m)
-        + [spin, spin, vel, spin, vel]  # joint rates
-        + [pos] * 4  # feet in the deck frame
-        + [5.0, 1.0]  # ground
-        + [1.0] * 5  # contact flags
-        + [1.0, 1.0]  # phase
-        + ([ang, ang, 1.0, ang, 1.0, pos, pos, ang] * 2),  # reference ahead
-        dtype=np.float32,
-    )
-    low = -high
-    low[27:32] = 0.0
-    return low, high
-
-
-def _load_reference(
-    manoeuvre: str, reference: str | os.PathLike | ReferenceMotion | None
-) -> ReferenceMotion:
-    if isinstance(reference, ReferenceMotion):
-        return reference
-    if reference is not None:
-        return ReferenceMotion.load(reference)
-    if not isinstance(manoeuvre, str) or manoeuvre.upper() not in MANOEUVRES:
-        raise ValueError(
-            f"unknown manoeuvre {manoeuvre!r}; choose one of {', '.join(MANOEUVRES)} "
-            "or pass reference=<path to a reference .npz>"
-        )
-    return ReferenceMotion.load(shipped_reference_path(manoeuvre))
-
-
-def _merge(what: str, defaults: dict[str, float], overrides: Mapping[str, float] | None):
-    merged = dict(defaults)
-    for key, value in dict(overrides or {}).items():
-        if key not in defaults:
-            raise KeyError(f"unknown {what} key {key!r}; known: {', '.join(defaults)}")
-        if not np.isfinite(value) or value < 0:
-            raise ValueError(f"{what}[{key!r}] must be a non-negative number, got {value!r}")
-        merged[key] = float(value)
-    return merged
-
-
-def _longest_run(mask: np.ndarray) -> int:
-    best = run = 0
-    for value in mask:
-        run = run + 1 if value else 0
-        best = max(best, run)
-    return best
-
-
-def _wrap(angle: float) -> float:
-    """An angle [rad] in [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi

@@ -16,7 +16,8 @@ from . import kinematics as kin
 from .control import TrackingGains, pd_effort
 from .model import BODY_NAMES, JOINT_DOFS, SkaterParams
 from .reference import ReferenceMotion
-from .sim import DECK_RADIUS, Ground, OllieSim, SimConfig
+from .sim import Ground, OllieSim, SimConfig
+from .sim_build import DECK_RADIUS
 
 CONTACT_TOL = 2e-3  # m: a gap below this counts as touching in the replay
 

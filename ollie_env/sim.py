@@ -32,118 +32,27 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-try:  # Chipmunk's C API: three times faster than pymunk's Python properties
-    from pymunk._chipmunk import ffi as _ffi
-    from pymunk._chipmunk import lib as _chipmunk
-except ImportError:  # pragma: no cover - a pymunk without the cffi module
-    _ffi = _chipmunk = None
-try:  # one C call for every body's state (pymunk >= 6.6)
-    import pymunk.batch as _batch
-
-    _BATCH_FIELDS = (
-        _batch.BodyFields.POSITION
-        | _batch.BodyFields.ANGLE
-        | _batch.BodyFields.VELOCITY
-        | _batch.BodyFields.ANGULAR_VELOCITY
-    )
-except (ImportError, AttributeError):  # pragma: no cover - an older pymunk
-    _batch = None
-
-
 from . import features
+from .chipmunk_fast import (
+    _BATCH_LAYOUT,
+    _DIRECT_READ,
+    _batch,
+    _BatchReader,
+    _chipmunk,
+    _public_batch_read,
+)
 from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
-
-
-def _probe_space(bodies: int) -> pymunk.Space:
-    """A space of ``bodies`` bodies whose six state values are all different
-    (body k: x, y, angle, vx, vy, omega = 1 + k, ..., 6 + k)."""
-    space = pymunk.Space()
-    for k in range(bodies):
-        body = pymunk.Body(1.0, 1.0)
-        body.position, body.angle = (1.0 + k, 2.0 + k), 3.0 + k
-        body.velocity, body.angular_velocity = (4.0 + k, 5.0 + k), 6.0 + k
-        space.add(body)
-    return space
-
-
-def _public_batch_read(space: pymunk.Space, buffer, count: int) -> list[float]:
-    """The first ``count`` packed floats of ``space``'s bodies through ``pymunk.batch``."""
-    buffer.clear()
-    _batch.get_space_bodies(space, _BATCH_FIELDS, buffer)
-    return memoryview(buffer.float_buf()).cast("d")[:count].tolist()
-
-
-def _batch_layout() -> tuple[int, ...] | None:
-    """Where ``pymunk.batch`` puts x, y, angle, vx, vy and omega of a body.
-
-    Its packing order is not fixed across pymunk versions (7.3 packs the
-    position first, 7.4 the angle), so it is read off a probe body whose six
-    values are all different; None where the batch module is missing or
-    packs something else.
-    """
-    if _batch is None:
-        return None
-    packed = _public_batch_read(_probe_space(1), _batch.Buffer(), 6)
-    if sorted(packed) != [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]:
-        return None
-    return tuple(packed.index(v) for v in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
-
-
-_BATCH_LAYOUT = _batch_layout()
-
-
-class _BatchReader:
-    """Every body's state in one C call, with less Python around it than ``pymunk.batch``.
-
-    It calls the C iterator that ``pymunk.batch.get_space_bodies`` calls, on a
-    request built once, and unpacks the floats straight into a list (2 us a
-    read instead of 4). It is used only where it reads a probe space exactly
-    as ``pymunk.batch`` does (``_DIRECT_READ``); the simulator falls back to
-    ``pymunk.batch`` elsewhere.
-    """
-
-    def __init__(self) -> None:
-        self._buffer = _batch.Buffer()
-        self._floats = self._buffer._float_arr
-        self._request = _ffi.new("pmBatchedData *")
-        self._request.fields = _BATCH_FIELDS.value
-        self._request.floatArray = self._floats
-        self._request.intArray = self._buffer._int_arr
-        self._iterator = _ffi.addressof(_chipmunk, "pmSpaceBodyGetIteratorFuncBatched")
-
-    def read(self, space: pymunk.Space, count: int) -> list[float]:
-        """The first ``count`` packed floats of ``space``'s bodies (``_BATCH_LAYOUT`` order)."""
-        self._floats.num = 0
-        _chipmunk.cpSpaceEachBody(space._space, self._iterator, self._request)
-        return _ffi.unpack(self._floats.arr, count)
-
-
-WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
-FOOT_RADIUS = 0.01  # m
-DECK_RADIUS = 0.005  # m, half the deck's collision thickness
-COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
-#: stiffness of the springs that carry the efforts [N m/rad, N/m]: so soft that
-#: over the joints' range the spring's own variation is below 1e-7 N (m)
-ACTUATOR_STIFFNESS = 1e-8
-SPATIAL_HASH_CELLS = 20  # the hash table's size, when SimConfig asks for a spatial hash
-_GROUND, _BOARD, _FOOT, _GRIP = 0b0001, 0b0010, 0b0100, 0b1000
-_DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
-
-
-def _direct_read_works() -> bool:
-    """Whether a :class:`_BatchReader` reads a probe space exactly as ``pymunk.batch`` does."""
-    if _batch is None or _ffi is None:
-        return False
-    space = _probe_space(2)
-    try:
-        direct = _BatchReader().read(space, 12)
-    except (AttributeError, TypeError, _ffi.error):  # pragma: no cover - another pymunk
-        return False
-    return direct == _public_batch_read(space, _batch.Buffer(), 12)
-
-
-_DIRECT_READ = _direct_read_works()
+from .sim_build import (
+    _DECK_TYPE,
+    _GRIP,
+    _GROUND,
+    _GROUND_TYPE,
+    ACTUATOR_STIFFNESS,
+    COLLISION_SLOP,
+    SPATIAL_HASH_CELLS,
+    SimBuilder,
+)
 
 
 @dataclass(frozen=True)
@@ -172,7 +81,7 @@ class SimConfig:
         return self.control_dt / self.substeps
 
 
-class OllieSim:
+class OllieSim(SimBuilder):
     """The skater and board in a pymunk space."""
 
     def __init__(
@@ -318,122 +227,6 @@ class OllieSim:
             c.cpSpaceAddShape(new, handle)
         space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
 
-    # ------------------------------------------------------------------ build
-    def _build_ground(self) -> None:
-        before, after = self.ground.levels()
-        static = pymunk.Body(body_type=pymunk.Body.STATIC)
-        self._bodies: list[pymunk.Body] = [static]  # in the order they enter a space
-        self._shapes: list[pymunk.Shape] = []
-        self._constraints: list[pymunk.Constraint] = []
-        e, far = self.ground.edge_x, 100.0
-        segments = [((-far, before), (e, before)), ((e, after), (far, after))]
-        if before != after:
-            segments.append(((e, before), (e, after)))
-        for a, b in segments:
-            seg = pymunk.Segment(static, a, b, 0.0)
-            seg.elasticity, seg.friction = 1.0, 0.0
-            seg.filter = pymunk.ShapeFilter(categories=_GROUND, mask=_BOARD)
-            seg.collision_type = _GROUND_TYPE
-            self._shapes.append(seg)
-
-    def _build_bodies(self) -> None:
-        p = self.params
-        self.bodies: dict[str, pymunk.Body] = {}
-        for name, mass, inertia in zip(BODY_NAMES, p.body_masses(), p.body_inertias()):
-            body = pymunk.Body(mass, inertia)
-            self.bodies[name] = body
-            self._bodies.append(body)
-        board = self.bodies["board"]
-        half = p.deck_length / 2
-        # the deck meets the ground only at its ends, as in the model: small
-        # circles resting on the tail and nose points (elastic, frictionless)
-        self.deck_ends = []
-        for x in (-half, half):
-            end = pymunk.Circle(board, DECK_RADIUS, (x, DECK_RADIUS))
-            end.elasticity, end.friction = p.tail_restitution, 1.0
-            end.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
-            end.collision_type = _DECK_TYPE
-            self.deck_ends.append(end)
-        # the feet stand on the grip tape: a segment FOOT_RADIUS + DECK_RADIUS
-        # below the deck line, so that a foot circle centred on the foot point
-        # rests on it exactly when the foot point is on the deck line, and the
-        # contact point lies on the foot point's deck normal (the model's)
-        sink = -(FOOT_RADIUS + DECK_RADIUS)
-        grip = pymunk.Segment(board, (-half, sink), (half, sink), DECK_RADIUS)
-        # pymunk multiplies the two shapes' values: the feet see mu, inelastic
-        grip.elasticity, grip.friction = 0.0, 1.0
-        grip.filter = pymunk.ShapeFilter(categories=_GRIP, mask=_FOOT)
-        self.grip = grip
-        self.wheels = []
-        for x in (-p.wheelbase / 2, p.wheelbase / 2):
-            wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
-            wheel.elasticity, wheel.friction = 0.0, 0.0
-            wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
-            self.wheels.append(wheel)
-        self._shapes += [*self.deck_ends, grip, *self.wheels]
-        self.feet = []
-        for name in ("back_lower_leg", "front_lower_leg"):
-            # centred on the foot point (the far end of the lower leg)
-            foot = pymunk.Circle(self.bodies[name], FOOT_RADIUS, (p.lower_leg_length / 2, 0.0))
-            foot.elasticity, foot.friction = 0.0, p.foot_friction
-            foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_GRIP)
-            self.feet.append(foot)
-            self._shapes.append(foot)
-
-    def _build_joints(self) -> None:
-        p, b = self.params, self.bodies
-        half_pelvis = p.pelvis_length / 2
-        joints = [pymunk.PivotJoint(b["pelvis"], b["torso"], (0, 0), (-p.torso_length / 2, 0))]
-        for side, sign in (("back", -1), ("front", 1)):
-            upper, lower = b[f"{side}_upper_leg"], b[f"{side}_lower_leg"]
-            joints.append(
-                pymunk.PivotJoint(
-                    b["pelvis"], upper, (sign * half_pelvis, 0), (-p.upper_leg_length / 2, 0)
-                )
-            )
-            # the lower link's centre slides along the upper link's axis; the
-            # groove's ends are the extension limits (hard stops)
-            start = -p.upper_leg_length / 2 + p.lower_leg_length / 2
-            joints.append(
-                pymunk.GrooveJoint(
-                    upper, lower, (start, 0), (start + p.leg_extension_max, 0), (0, 0)
-                )
-            )
-            joints.append(pymunk.GearJoint(upper, lower, 0.0, 1.0))
-        for joint in joints:
-            joint.collide_bodies = False
-        self._constraints += joints
-        self._build_actuators()
-
-    def _build_actuators(self) -> None:
-        """The five efforts as Chipmunk springs (``U_NAMES`` order).
-
-        Each effort acts through a spring of negligible stiffness whose rest
-        length (angle) is set so that its force (torque) equals the effort:
-        Chipmunk then applies it inside every physics step, with no Python
-        per substep. The torso and hip torques act between the pelvis and the
-        torso or upper leg; each leg force acts along the upper leg's axis,
-        between its hip point and the lower leg's centre (equal and opposite,
-        so on the upper link with the moment of that line of action).
-        """
-        p, b = self.params, self.bodies
-        k = ACTUATOR_STIFFNESS
-        hip = (-p.upper_leg_length / 2, 0.0)
-        self.actuators = (
-            pymunk.DampedRotarySpring(b["pelvis"], b["torso"], 0.0, k, 0.0),
-            pymunk.DampedRotarySpring(b["pelvis"], b["back_upper_leg"], 0.0, k, 0.0),
-            pymunk.DampedSpring(b["back_upper_leg"], b["back_lower_leg"], hip, (0, 0), 0.0, k, 0.0),
-            pymunk.DampedRotarySpring(b["pelvis"], b["front_upper_leg"], 0.0, k, 0.0),
-            pymunk.DampedSpring(
-                b["front_upper_leg"], b["front_lower_leg"], hip, (0, 0), 0.0, k, 0.0
-            ),
-        )
-        for spring in self.actuators:
-            spring.collide_bodies = False
-        self._constraints += self.actuators
-        self._actuator_handles = tuple(a._constraint for a in self.actuators)
-
-    # ------------------------------------------------------------------ state
     def set_body_state(
         self, pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
     ) -> None:
