@@ -5,6 +5,7 @@ env:
   early_termination: true
   init_noise: 0.75
   obs_noise: 0.0
+  landing_bonus: 10.0
 eval_env:
   reference_state_init: false
 ppo:
@@ -25,10 +26,11 @@ policy:
   log_std_init: -1.5
 run:
   n_envs: 2
-  timesteps: 1000000
+  timesteps: 500000
   eval_freq: 50000
   eval_episodes: 100
   checkpoint_freq: 100000
   norm_reward: true
   seed: 0
 manoeuvre: OU
+variant: landing-bonus
