@@ -36,6 +36,11 @@ def run_cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
     )
 
 
+def _default_sigint() -> None:
+    """In a child before exec: SIGINT back to its default disposition."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt_solve(tmp_path: Path, wait_for: str | None, signum: int = signal.SIGINT):
     """Start a solve over an existing --out, signal it once ``wait_for`` is printed
     (None: right away, during setup); return (exit code, seconds to exit, output)."""
@@ -256,7 +261,11 @@ def test_sigint_during_training_keeps_a_loadable_checkpoint_that_resume_continue
     run = tmp_path / "run"
     command = [sys.executable, "-m", "training.train_ppo", "--manoeuvre", "SO", "--out", str(run)]
     command += ["--config", str(config), "--dummy-vec", "--no-progress"]
-    proc = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as in a terminal: a shell's background job (pytest under nohup or
+    # "&") passes SIGINT on as ignored, and Python then installs no handler
+    proc = subprocess.Popen(
+        command, cwd=ROOT, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
     deadline = time.monotonic() + 120
     while not list((run / "checkpoints").glob("*_steps.zip")) and time.monotonic() < deadline:
         assert proc.poll() is None, proc.stderr.read()

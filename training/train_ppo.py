@@ -10,7 +10,6 @@ and the final model (``model.zip`` + ``vecnormalize.pkl``).
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 import time
@@ -246,13 +245,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # the checkpoints are on disk and the message is printed; leave without
-        # the exit hooks, which may wait on a lock the interrupt left held (a
-        # suspected cause of an interrupted run that sometimes never exited)
-        sys.stdout.flush()
-        sys.stderr.flush()
-        if argv is None:  # the command line, not a caller in this process
-            os._exit(130)
         return 130
     return 0
 
