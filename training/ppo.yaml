@@ -42,6 +42,7 @@ SO-riders:                  # one policy for riders of 55-95 kg
   env:
     reference: training/references/so_riders   # SO solved for 55, 60, ... 95 kg
     param_bounds: {rider_mass: [55.0, 95.0]}   # the observation's rider-mass feature
+    landing_bonus: 10.0       # without it: 32-58 % success over 600k steps
 OD-landing-bonus:           # a bonus for ending landed, on the board, upright
   env: {landing_bonus: 10.0}
 OU-landing-bonus:

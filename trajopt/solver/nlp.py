@@ -102,7 +102,7 @@ class Progress(ca.Callback):
 
 
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
-#: every solver it creates (about 0.9 s for SO; a solve creates up to eight):
+#: every solver it creates (a solve creates up to eight):
 #: nlpsol's option for each, and the name of the function a solver holds
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
@@ -128,13 +128,12 @@ class CompiledNLP:
 
         The first solver differentiates the SX expressions. The later ones see
         the NLP as one call of an SX function: nlpsol then has no expression
-        graph to sort again (0.4 s per solver for SO; now a few ms), and the
-        values are the same function's.
+        graph to sort again, and the values are the same function's.
         """
         if self.derivatives:
             solver = ca.nlpsol("ollie", "ipopt", self._wrapped(), {**opts, **self.derivatives})
             # CasADi caches the functions a solver derives (nlp_grad) only while
-            # one holds them: keeping the last solver spares the next one 0.3 s
+            # one holds them: keeping the last solver spares the next one that work
             self._last = solver
             return solver
         solver = ca.nlpsol("ollie", "ipopt", self.nlp, opts)

@@ -33,8 +33,7 @@ class Stage:
     skip_if_solved: bool = False  # skip when an unscheduled stage already solved it
     acceptable_tol: float = 1e-6  # IPOPT's acceptable (optimality) tolerance
     #: abandon the stage once J_P exceeds this: it started from a complementary
-    #: point and diverged (SO's unscheduled stage reached J_P = 5 by iteration
-    #: 100 and wandered between 5e-4 and 180 for its remaining 1,400 iterations)
+    #: point and diverged (docs/formulation.md, "Why the stages are as they are")
     abort_jp: float = float("inf")
 
 
@@ -44,15 +43,12 @@ DEFAULT_STAGES = (
     Stage(True, 300, 1e-6, friction_smoothing=0.05),
     Stage(True, 300, 1e-6, friction_smoothing=0.01),
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
-    # optimality to 1e-6, not IPOPT's default 1e-8: past 1e-6 the objective
-    # creeps (SO: 410 iterations instead of 150 for a 0.02 % lower objective)
+    # optimality to 1e-6, not IPOPT's default 1e-8: past it the objective
+    # only creeps (docs/formulation.md)
     Stage(True, 2000, 1e-6, acceptable_tol=1e-3),
-    # 500 iterations: in the 84-solve benchmark this stage converged within 287
-    # or not at all; past that it wandered at J_P ~ 1e-4 for its 1,500
+    # an iteration limit past which, in the benchmark, this stage never converged
     Stage(False, 500, 1e-8, abort_jp=1.0),
-    # abandoned once J_P passes 30: the four SO solves this stage rescued
-    # peaked at J_P = 7.9, 0.3, 1e-4 and 7e-5; the default SO solve passed 1 by
-    # iteration 59 and reached 347, and used to spend all 500 iterations
+    # abandoned once J_P passes 30, above the peaks of the solves it rescued
     Stage(False, 500, 1e-8, penalty_scale=100.0, skip_if_solved=True, abort_jp=30.0),
 )
 
@@ -94,9 +90,8 @@ def ipopt_options(stage: Stage, warm: bool) -> dict:
         "print_time": False,
     }
     # a stage that follows another starts from its point: IPOPT's warm start
-    # keeps it (the default start pushes every variable 1 % into its bounds
-    # and restarts the barrier at mu = 0.1; SO's scheduled-Coulomb stage then
-    # took 952 iterations instead of 153, to the same objective)
+    # keeps it (the default start pushes every variable into its bounds and
+    # restarts the barrier, which costs many iterations: docs/formulation.md)
     if warm:
         opts.update(
             {
