@@ -35,6 +35,13 @@ def read_log(path: Path) -> tuple[list[int], list[float]]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "docs/figures/learning_curves.png")
+    parser.add_argument(
+        "--extra",
+        action="append",
+        default=[],
+        metavar="LABEL=EVAL_LOG",
+        help="also draw a run's eval_log.csv (dotted), e.g. 'SO no ff=runs/so_noff/eval_log.csv'",
+    )
     args = parser.parse_args(argv)
     folders = sorted(p for p in POLICIES.iterdir() if (p / "eval_log.csv").is_file())
     if not folders:
@@ -49,6 +56,13 @@ def main(argv: list[str] | None = None) -> int:
             baseline = json.loads(evaluation.read_text()).get("zero_action_baseline")
             if baseline:
                 ax.axhline(100 * baseline["success_rate"], ls="--", color=line.get_color(), lw=1)
+    for item in args.extra:
+        label, _, path = item.partition("=")
+        if not Path(path).is_file():
+            print(f"--extra {item!r}: no such file", file=sys.stderr)
+            return 2
+        steps, success = read_log(Path(path))
+        ax.plot([s / 1e6 for s in steps], success, ls=":", marker="x", label=label)
     ax.set_xlabel("training steps [millions]")
     ax.set_ylabel("success during training [%]")
     ax.set_ylim(0, 102)

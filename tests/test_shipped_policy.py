@@ -15,7 +15,7 @@ from training.config import env_kwargs  # noqa: E402
 from training.evaluation import run_episode  # noqa: E402
 
 POLICIES = Path(__file__).resolve().parents[1] / "training" / "policies"
-SHIPPED = ("so", "ro", "od", "ou")
+SHIPPED = ("so", "ro", "od", "ou", "so_noff", "ro_noff")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -27,7 +27,7 @@ def test_shipped_policy_files_are_there(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_policy_reproduces_its_evaluation_episodes(name):
     policy = TrainedPolicy(POLICIES / name / "model.zip")
-    assert policy.config["manoeuvre"] == name.upper()
+    assert policy.config["manoeuvre"] == name.split("_")[0].upper()
     published = json.loads((POLICIES / name / "evaluation.json").read_text())
     env = gym.make("Ollie-v0", **env_kwargs(policy.config, evaluation=True))
     for episode in published["episodes"][:3]:

@@ -51,4 +51,6 @@ SO-no-feedforward:          # DeepMimic's setting: PD targets only
   env: {feedforward: false}
 RO-no-feedforward:
   env: {feedforward: false}
+SO-no-feedforward-bonus:    # PD targets only, with the landing bonus (0 % to 700k steps)
+  env: {feedforward: false, landing_bonus: 10.0}
 
