@@ -73,6 +73,21 @@ COMMANDS = [
         "solves the 20 points (exit 0; 1 where a point fails)",
     ),
     (
+        "python -m trajopt sweep SO --grid rider_mass=55:95:10 --continuation "
+        "--out {tmp}/studies/so_warm --no-progress",
+        "solves the 5 points, warm from neighbours (exit 0; 1 where a point fails)",
+    ),
+    (
+        "python -m trajopt solve SO --objective height --set step_factor_max=1.5 "
+        "--out {tmp}/refs/so_high.npz",
+        "solves (exit 0)",
+    ),
+    (
+        "python -m trajopt solve SO --objective height --design deck_length,wheelbase "
+        "--set step_factor_max=1.5 --out {tmp}/refs/so_board.npz",
+        "solves (exit 0)",
+    ),
+    (
         "python -m training.evaluate training/policies/so/model.zip --episodes 100 "
         "--baseline --out {tmp}/so_eval.json",
         "evaluates (exit 0)",
