@@ -58,6 +58,12 @@ def run(
     return wall, solved
 
 
+def mass_grid(points: int) -> str:
+    """The benchmark's points: ``points`` rider masses evenly over 55-95 kg."""
+    masses = ",".join(f"{55 + 40 * i / max(points - 1, 1):.2f}" for i in range(points))
+    return f"rider_mass={masses}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--manoeuvre", default="OD")
@@ -72,8 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.continuation:
         return compare_continuation(args)
-    masses = ",".join(f"{55 + 40 * i / max(args.points - 1, 1):.2f}" for i in range(args.points))
-    grid = f"rider_mass={masses}"
+    grid = mass_grid(args.points)
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, args.workers):
@@ -100,8 +105,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def compare_continuation(args) -> int:
     """The same grid cold and with continuation (warm from the nearest solved point)."""
-    masses = ",".join(f"{55 + 40 * i / max(args.points - 1, 1):.2f}" for i in range(args.points))
-    grid = f"rider_mass={masses}"
+    grid = mass_grid(args.points)
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         for label, warm in (("cold", False), ("continuation", True)):

@@ -174,8 +174,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from trajopt.outputs.export import solution_reference
-    from trajopt.solver.solve import solve, solve_cold
-    from trajopt.solver.warm_start import guess_from_reference
+    from trajopt.solver.solve import solve_cold, solve_warm
 
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
@@ -201,9 +200,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         with handle_stop_signals():
             if warm is not None:
-                guess = guess_from_reference(warm, params, settings)
-                # the staged scheme, its contact schedule read off the earlier solution
-                result = solve(params, settings, guess=guess, printer=printer)
+                result = solve_warm(params, settings, warm, printer=printer)
             else:
                 result = solve_cold(params, settings, seed=args.seed, printer=printer)
     except Interrupted as stop:

@@ -34,7 +34,15 @@ from trajopt.solver.stages import (
     stage_mode,
 )
 
-__all__ = ["DEFAULT_STAGES", "SolveResult", "Stage", "StagedSolve", "solve", "solve_cold"]
+__all__ = [
+    "DEFAULT_STAGES",
+    "SolveResult",
+    "Stage",
+    "StagedSolve",
+    "solve",
+    "solve_cold",
+    "solve_warm",
+]
 
 
 @dataclass
@@ -326,6 +334,21 @@ def _result(
         stage_log=run.stage_log,
         extras=extras,
         contact_sequence=sequence,
+    )
+
+
+def solve_warm(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    reference,
+    printer: Callable[[str], None] | None = print,
+) -> SolveResult:
+    """The staged solve from an earlier solution (a ReferenceMotion): its
+    trajectory resampled as the guess, its contact schedule read off it."""
+    from trajopt.solver.warm_start import guess_from_reference
+
+    return solve(
+        params, settings, guess=guess_from_reference(reference, params, settings), printer=printer
     )
 
 

@@ -94,14 +94,13 @@ def _solve_warm(params, settings, warm_path: str):
     """The staged solve from a neighbour's reference (None if it cannot be read)."""
     from ollie_env.reference import ReferenceMotion
 
-    from trajopt.solver.solve import solve
-    from trajopt.solver.warm_start import guess_from_reference
+    from trajopt.solver.solve import solve_warm
 
     try:
         warm = ReferenceMotion.load(warm_path)
     except (OSError, ValueError):
         return None
-    return solve(params, settings, guess=guess_from_reference(warm, params, settings))
+    return solve_warm(params, settings, warm, printer=None)
 
 
 def _time_up() -> None:
