@@ -64,6 +64,23 @@ GROUND_POINTS: tuple[str, ...] = ("back_wheel", "front_wheel", "tail", "nose")
 FEET: tuple[str, ...] = ("back_foot", "front_foot")
 
 
+#: SkaterParams fields that may be zero (the others must be positive)
+ZERO_ALLOWED = ("tail_restitution", "truck_mass", "wheel_stiffness", "wheel_damping")
+
+
+def wheel_spring_force(params: SkaterParams, depth, rate):
+    """Ground force [N] on a compliant wheel, pushing it up (Hunt-Crossley).
+
+    ``depth`` [m] is how far the wheel's contact point is below the ground,
+    ``rate`` [m/s] how fast that grows. The force is ``k depth (1 + d rate)``:
+    zero at first touch, so a landing has no force jump, and it loses energy
+    in proportion to the depth. Valid for ``depth >= 0`` (the caller keeps a
+    separating wheel's force non-negative). Plain arithmetic, so the
+    simulator (floats) and the optimiser (CasADi symbols) share this one law.
+    """
+    return params.wheel_stiffness * depth * (1 + params.wheel_damping * rate)
+
+
 @dataclass(frozen=True)
 class SkaterParams:
     """Primary physical quantities of the skateboard and rider (SI units).
@@ -89,6 +106,12 @@ class SkaterParams:
     #: each truck with its wheels, a point mass on the deck line at its wheel's
     #: station [kg]; 0: the paper's board, the deck carries all the mass
     truck_mass: float = 0.0
+    #: vertical stiffness of each wheel's contact with the ground [N/m]
+    #: (urethane, bushings and deck flex lumped); 0: rigid wheels
+    wheel_stiffness: float = 0.0
+    #: Hunt-Crossley damping of that contact [s/m]: the force is
+    #: ``k d (1 + wheel_damping * rate)``, d the penetration [m], rate its rate [m/s]
+    wheel_damping: float = 0.0
     # --- rider ---
     torso_mass: float = 36.5  # kg
     torso_length: float = 0.80  # m
@@ -113,7 +136,7 @@ class SkaterParams:
                 raise TypeError(f"SkaterParams.{f.name} must be a number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"SkaterParams.{f.name} must be finite, got {value}")
-            if value <= 0 and f.name not in ("tail_restitution", "truck_mass"):
+            if value <= 0 and f.name not in ZERO_ALLOWED:
                 raise ValueError(f"SkaterParams.{f.name} must be positive, got {value}")
             if value < 0:
                 raise ValueError(f"SkaterParams.{f.name} must not be negative, got {value}")
@@ -128,6 +151,11 @@ class SkaterParams:
             )
 
     # --- derived quantities (never stored) ---
+    @property
+    def compliant_wheels(self) -> bool:
+        """Whether the wheels meet the ground through a spring (else rigidly)."""
+        return self.wheel_stiffness > 0
+
     @property
     def rider_mass(self) -> float:
         """Rider mass [kg] (the board excluded)."""

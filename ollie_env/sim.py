@@ -42,7 +42,7 @@ from .chipmunk_fast import (
     _public_batch_read,
 )
 from .ground import Ground
-from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams
+from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams, wheel_spring_force
 from .sim_build import (
     _DECK_TYPE,
     _GRIP,
@@ -344,8 +344,31 @@ class OllieSim(SimBuilder):
         front_hip.rest_angle = -tau_f / k
         front_leg.rest_length = f_f / k
 
+    def _push_wheels(self) -> None:
+        """Apply each compliant wheel's ground force for the next physics step.
+
+        The law is the optimiser's (:func:`ollie_env.model.wheel_spring_force`)
+        at the wheel's contact point, vertical, never pulling. Chipmunk clears
+        body forces after every step, so this runs before each one.
+        """
+        board = self.bodies["board"]
+        level = self.ground.level_at
+        for local in self.wheel_points:
+            point = board.local_to_world(local)
+            depth = level(point.x) - point.y
+            if depth > 0:
+                rate = -board.velocity_at_world_point(point).y
+                force = wheel_spring_force(self.params, depth, rate)
+                if force > 0:
+                    board.apply_force_at_world_point((0.0, force), point)
+
     def _advance(self, dt: float, substeps: int) -> None:
         """``substeps`` physics steps of ``dt`` [s] with the efforts held."""
+        if self.params.compliant_wheels:
+            for _ in range(substeps):
+                self._push_wheels()
+                self.space.step(dt)
+            return
         space = self.space
         if not self.fast or space._bodies_to_check:
             # pymunk's own step: it checks new bodies' masses, and runs the
@@ -420,6 +443,8 @@ class OllieSim(SimBuilder):
             u = feedforward + kp * (q0 + s * (q1 - q0) - q[joints])
             u = np.clip(u + kd * (dq0 + s * (dq1 - dq0) - dq[joints]), lo, hi)
             self._apply_effort(tuple(u.tolist()))
+            if self.params.compliant_wheels:
+                self._push_wheels()
             self.space.step(duration / n)
         self.effort = u
         self.time += duration
@@ -434,6 +459,9 @@ class OllieSim(SimBuilder):
     def touching(self) -> dict[str, bool]:
         """Which contacts touch now: wheels and the deck on the ground, feet on the deck."""
         out = {}
+        if self.params.compliant_wheels:  # a spring touches where it is compressed
+            depth = -self.contact_geometry()["wheel_gap"]
+            out["back_wheel"], out["front_wheel"] = bool(depth[0] > 0), bool(depth[1] > 0)
         for name, shape, other in (
             ("back_wheel", self.wheels[0], _GROUND),
             ("front_wheel", self.wheels[1], _GROUND),
@@ -442,6 +470,8 @@ class OllieSim(SimBuilder):
             ("back_foot", self.feet[0], _GRIP),
             ("front_foot", self.feet[1], _GRIP),
         ):
+            if name in out:
+                continue
             hits = self.space.shape_query(shape)
             out[name] = any(
                 h.shape is not None

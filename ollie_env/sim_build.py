@@ -77,8 +77,12 @@ class SimBuilder:
         for x in (-p.wheelbase / 2, p.wheelbase / 2):
             wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
             wheel.elasticity, wheel.friction = 0.0, 0.0
-            wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
+            # compliant wheels meet the ground through the simulator's spring
+            # law (OllieSim._push_wheels), not through a collision
+            mask = 0 if p.compliant_wheels else _GROUND
+            wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=mask)
             self.wheels.append(wheel)
+        self.wheel_points = [(x, -p.ground_clearance) for x in (-p.wheelbase / 2, p.wheelbase / 2)]
         self._shapes += [*self.deck_ends, grip, *self.wheels]
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):

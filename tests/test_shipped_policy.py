@@ -15,7 +15,7 @@ from training.config import env_kwargs  # noqa: E402
 from training.evaluation import run_episode  # noqa: E402
 
 POLICIES = Path(__file__).resolve().parents[1] / "training" / "policies"
-SHIPPED = ("so", "ro", "od", "ou", "so_noff", "ro_noff")
+SHIPPED = ("so", "ro", "od", "ou", "so_noff", "ro_noff", "so_riders")
 
 
 @pytest.mark.parametrize("name", SHIPPED)

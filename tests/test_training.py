@@ -181,3 +181,17 @@ def test_evaluate_refuses_a_missing_reference(trained_run, capsys):
     model = trained_run / FINAL_MODEL
     assert evaluate.main([str(model), "--episodes", "1", "--reference", "nowhere.npz"]) == 2
     assert "nowhere.npz" in capsys.readouterr().err
+
+
+def test_a_linear_learning_rate_schedule_from_the_yaml():
+    from training.config import ConfigError, LinearSchedule, ppo_kwargs
+
+    kwargs = ppo_kwargs({"ppo": {"learning_rate": {"linear": [3e-4, 3e-5]}, "gamma": 0.95}})
+    rate = kwargs["learning_rate"]
+    assert isinstance(rate, LinearSchedule) and kwargs["gamma"] == 0.95
+    assert rate(1.0) == pytest.approx(3e-4) and rate(0.0) == pytest.approx(3e-5)
+    assert rate(0.5) == pytest.approx(1.65e-4)
+    assert ppo_kwargs({"ppo": {"learning_rate": 1e-4}})["learning_rate"] == 1e-4
+    for bad in ({"linear": [3e-4]}, {"cosine": [1, 0]}, {"linear": [-1, 0]}):
+        with pytest.raises(ConfigError, match="learning_rate"):
+            ppo_kwargs({"ppo": {"learning_rate": bad}})

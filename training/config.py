@@ -64,3 +64,41 @@ def env_kwargs(config: dict[str, Any], evaluation: bool = False) -> dict[str, An
     if evaluation:
         kwargs.update(config.get("eval_env", {}))
     return kwargs
+
+
+class LinearSchedule:
+    """A learning rate falling linearly from ``start`` to ``end`` over the run.
+
+    SB3 calls it with the progress remaining (1 at the first update, 0 at the
+    last). A class, not a lambda, so a saved model can be loaded again.
+    """
+
+    def __init__(self, start: float, end: float):
+        self.start, self.end = float(start), float(end)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.end + (self.start - self.end) * progress_remaining
+
+    def __repr__(self) -> str:
+        return f"LinearSchedule({self.start:g} -> {self.end:g})"
+
+
+def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """``PPO`` keyword arguments from the ``ppo`` section.
+
+    ``learning_rate`` is a number, or ``{linear: [start, end]}`` for a rate
+    falling linearly over the run.
+    """
+    kwargs = dict(config.get("ppo", {}))
+    rate = kwargs.get("learning_rate")
+    if isinstance(rate, dict):
+        values = rate.get("linear")
+        if set(rate) != {"linear"} or not isinstance(values, list) or len(values) != 2:
+            raise ConfigError(
+                f"ppo.learning_rate must be a number or {{linear: [start, end]}}, got {rate!r}"
+            )
+        start, end = (float(v) for v in values)
+        if not (start > 0 and end >= 0):
+            raise ConfigError(f"ppo.learning_rate: linear rates must be positive, got {values}")
+        kwargs["learning_rate"] = LinearSchedule(start, end)
+    return kwargs

@@ -51,6 +51,9 @@ SO-no-feedforward:          # DeepMimic's setting: PD targets only
   env: {feedforward: false}
 RO-no-feedforward:
   env: {feedforward: false}
+SO-no-feedforward-decay:    # PD targets only; larger rollouts, the learning rate falling to 0
+  env: {feedforward: false}
+  ppo: {learning_rate: {linear: [3.0e-4, 0.0]}, n_steps: 1024, batch_size: 512}
 SO-no-feedforward-bonus:    # PD targets only, with the landing bonus (0 % to 700k steps)
   env: {feedforward: false, landing_bonus: 10.0}
 

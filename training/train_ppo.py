@@ -31,7 +31,7 @@ from .artifacts import (
     TRAINING_TIME,
     normaliser_path_for,
 )
-from .config import ConfigError, env_kwargs, load_config
+from .config import ConfigError, env_kwargs, load_config, ppo_kwargs
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -74,6 +74,7 @@ def resolve_config(args: argparse.Namespace) -> dict[str, Any]:
         if int(run[key]) < 1:
             raise ConfigError(f"run.{key} must be a positive integer, got {run[key]}")
     run["seed"] = args.seed
+    ppo_kwargs(config)  # a malformed learning-rate schedule fails before anything is written
     return config
 
 
@@ -148,7 +149,7 @@ def train(args: argparse.Namespace) -> Path:
             device="cpu",
             tensorboard_log=str(out / TENSORBOARD),
             verbose=0,
-            **config["ppo"],
+            **ppo_kwargs(config),
         )
     n_envs = int(run["n_envs"])
     callbacks = CallbackList(

@@ -230,6 +230,14 @@ class _ImpactLcp:
         return True
 
 
+def inelastic_rows(p: SkaterParams) -> list[int]:
+    """The normal rows that may take an inelastic impulse at the strike: the
+    feet, and the wheels unless they are compliant (a spring carries no
+    impulse; it acts through its force over the step)."""
+    first = 2 if p.compliant_wheels else 0
+    return [i for i in range(first, len(IMPACT_CONTACTS)) if i != TAIL_ROW]
+
+
 def model_impact(
     p: SkaterParams,
     q: np.ndarray,
@@ -249,6 +257,8 @@ def model_impact(
     gap[:3] -= np.zeros(3) if ground_height is None else np.asarray(ground_height)
     mass = np.asarray(eom_functions(p)["mass_matrix"](q))
     closed = gap < closed_tol
+    if p.compliant_wheels:
+        closed[:2] = False
     closed[TAIL_ROW] = True  # the striking contact
     return solve_impact(mass, jn, jt, dq_before, closed, restitutions(p), p.foot_friction)
 
@@ -280,7 +290,7 @@ def impact_errors(
     vn_before, vn_after = jn @ dq_before, jn @ dq_after
     e = restitutions(p)
     energy = 0.5 * dq_after @ mass @ dq_after - 0.5 * dq_before @ mass @ dq_before
-    inelastic = [i for i in range(len(IMPACT_CONTACTS)) if i != TAIL_ROW]
+    inelastic = inelastic_rows(p)
     separation = vn_after[inelastic] + gaps[inelastic] / dt
     feet = list(FOOT_ROWS)
     slip = jt @ dq_after

@@ -35,13 +35,17 @@ import numpy as np
 from ollie_env.model import NQ
 from trajopt.formulation import contacts
 from trajopt.formulation.dynamics import eom_functions, mass_scale
-from trajopt.formulation.impact import FOOT_ROWS, TAIL_ROW, contact_rows, restitutions
+from trajopt.formulation.impact import (
+    FOOT_ROWS,
+    TAIL_ROW,
+    contact_rows,
+    inelastic_rows,
+    restitutions,
+)
 from trajopt.formulation.ollie_problem import OllieProblem
 
 ACC_MAX_G = 200.0  # bound on the paper map's pop-node acceleration [g]
 IMPULSE_MAX = 50.0  # bound on each impulse variable [BW x master step]
-#: normal rows that are inelastic (all but the tail)
-INELASTIC_ROWS = [i for i in range(5) if i != TAIL_ROW]
 
 
 def impulse_unit(prob: OllieProblem) -> float:
@@ -99,6 +103,9 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
     v_hi = s.velocity_bounds()
     after = V.add("impact_dq", NQ, 1, -v_hi[:, None], v_hi[:, None])
     normal = V.add("impact_normal", 5, 1, 0.0, IMPULSE_MAX)
+    inelastic = inelastic_rows(p)
+    for row in set(range(5)) - set(inelastic) - {TAIL_ROW}:
+        V.fix("impact_normal", row, 0, 0.0)  # compliant wheels take no impulse
     fric_pos = V.add("impact_friction_pos", 2, 1, 0.0, IMPULSE_MAX)
     fric_neg = V.add("impact_friction_neg", 2, 1, 0.0, IMPULSE_MAX)
     slip_pos = V.add("impact_slip_pos", 2, 1, 0.0, s.speed_max)
@@ -116,7 +123,7 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
     gaps = ca.vertcat(ground_gap_k[0], ground_gap_k[1], ground_gap_k[2], above_k[0], above_k[1])
     # a contact that is closed at the strike cannot approach after it; an open
     # one may close during the step, at most at the rate its gap allows
-    separation = v_after[INELASTIC_ROWS] + gaps[INELASTIC_ROWS] / dt_k
+    separation = v_after[inelastic] + gaps[inelastic] / dt_k
     C.at_least("impact_separation", separation)
     feet = list(FOOT_ROWS)
     C.equal("impact_slip_split", ca.mtimes(jt, after) - (slip_pos - slip_neg))
@@ -125,8 +132,8 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
         contacts.friction_cone(p.foot_friction, normal[feet], fric_pos, fric_neg),
     )
     products = [
-        normal[INELASTIC_ROWS] * gaps[INELASTIC_ROWS],  # only closed contacts take impulses
-        normal[INELASTIC_ROWS] * separation,  # an impulse leaves its contact closed
+        normal[inelastic] * gaps[inelastic],  # only closed contacts take impulses
+        normal[inelastic] * separation,  # an impulse leaves its contact closed
         *contacts.coulomb_friction(
             p.foot_friction, normal[feet], fric_pos, fric_neg, slip_pos, slip_neg
         ),

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams
+from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams, wheel_spring_force
 from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
 from trajopt.formulation.dynamics import eom_functions, mass_scale
@@ -25,6 +25,9 @@ from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
 from trajopt.formulation.schedule import ContactSchedule
 from trajopt.formulation.settings import ProblemSettings
+
+#: deepest a compliant wheel may sink into the ground [m]
+WHEEL_DEPTH_MAX = 0.1
 
 
 def eom_row_scale(p: SkaterParams) -> np.ndarray:
@@ -116,6 +119,8 @@ def transcribe(
     V, C = prob.variables, prob.constraints
     N = s.nodes
     keys = parse_design(s.design)
+    if keys and p.compliant_wheels:
+        raise ValueError("board design (--design) and compliant wheels cannot be combined yet")
     if keys:
         prob.design = BoardDesign(p, keys)
         design = prob.design
@@ -162,6 +167,8 @@ def transcribe(
     u_hi = np.array([p.leg_force_max_bw if f else p.torque_max_bwm for f in U_IS_FORCE])
     u = V.add("u", NU, N, -u_hi[:, None], u_hi[:, None])
     wheel = V.add("wheel", 2, N, 0, fmax)
+    # compliant wheels: how far each wheel's contact point is below the ground [m]
+    depth = V.add("wheel_depth", 2, N, 0, WHEEL_DEPTH_MAX) if p.compliant_wheels else None
     normal = V.add("foot_normal", 2, N, 0, fmax)
     fric_pos = V.add("friction_pos", 2, N, 0, fmax)
     fric_neg = V.add("friction_neg", 2, N, 0, fmax)
@@ -218,8 +225,20 @@ def transcribe(
         power = u[[2, 4], :] * _next(dq[[8, 10], :]) * (prob.bw / s.leg_power_max)
         C.add("leg_power", power, -1.0, 1.0)
 
+    if s.leg_force_rate_max is not None:
+        # a person's leg builds up and lets go of its force at a limited rate
+        change = (u[[2, 4], 1:] - u[[2, 4], :-1]) * prob.bw
+        C.add("leg_force_rate", change / (ca.repmat(dt, 2, 1) * s.leg_force_rate_max), -1.0, 1.0)
+    if s.wheel_descent_max is not None:
+        # the legs may not drive the board into the ground faster than this
+        descent = gy[:2, 1:] - gy[:2, :-1] + ca.repmat(dt, 2, 1) * s.wheel_descent_max
+        C.at_least("wheel_descent", descent)
+
     # ---------------- contacts ----------------
-    C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
+    if depth is None:
+        C.at_least("ground_gap", gap)  # wheels, tail and nose stay above the ground
+    else:  # a compliant wheel may sink into the ground, by its depth
+        C.at_least("ground_gap", gap + ca.vertcat(depth, ca.MX.zeros(2, N)))
     wheel_gap_next = _next(gap[:2, :])
     C.at_least("foot_gap", above)
     if prob.design is None:
@@ -248,7 +267,12 @@ def transcribe(
     smooth = tangential + mu * normal * ca.tanh((slip_pos - slip_neg) / eps)
     C.add("smooth_friction", prob.parameters["smooth_friction"] * smooth, -np.inf, np.inf)
     ext_next = _next(q[[8, 10], :])
-    prob.products["wheel_ground"] = ca.vertcat(*contacts.unilateral_contact(wheel_gap_next, wheel))
+    if depth is None:
+        prob.products["wheel_ground"] = ca.vertcat(
+            *contacts.unilateral_contact(wheel_gap_next, wheel)
+        )
+    else:
+        prob.products["wheel_ground"] = _compliant_wheels(prob, wheel, depth, gap[:2, :], dt_node)
     prob.products["foot_contact"] = ca.vertcat(*contacts.unilateral_contact(_next(above), normal))
     prob.products["foot_friction"] = ca.vertcat(
         *contacts.coulomb_friction(mu, normal, fric_pos, fric_neg, slip_pos, slip_neg)
@@ -269,8 +293,9 @@ def transcribe(
     prob.objective_parts["J_tau"] = ca.sum2(ca.sum1(torques**2) * dt_node)
     # an absorbed landing: contact forces cost too (a slam concentrates them
     # in one step, which their square charges for)
-    contact = ca.sum1(wheel**2) + ca.sum1(normal**2)
-    prob.objective_parts["J_C"] = s.contact_force_weight * ca.sum2(contact * dt_node)
+    contact = (s.contact_force_weight + s.wheel_force_weight) * ca.sum1(wheel**2)
+    contact += s.contact_force_weight * ca.sum1(normal**2)
+    prob.objective_parts["J_C"] = ca.sum2(contact * dt_node)
     total_products = 0
     weighted = 0
     for name, expr in prob.products.items():
@@ -285,6 +310,43 @@ def transcribe(
     prob.objective_parts["J_P"] = total_products
     prob.objective_parts["penalty"] = prob.parameters["penalty_scale"] * s.alpha * weighted
     return prob
+
+
+def _compliant_wheels(prob: OllieProblem, wheel, depth, gap, dt_node) -> ca.MX:
+    """The compliant wheels' law; returns the depth's complementarity products.
+
+    The depth is the penetration where the wheel is below the ground and 0
+    elsewhere: ``depth >= 0``, ``depth + gap >= 0`` (the ``ground_gap`` rows)
+    and their product 0. The force of node n is the mean of the spring law
+    (:func:`ollie_env.model.wheel_spring_force`) at the step's two ends, with
+    the depth's rate over the step (the trapezoidal rule): the force the
+    simulator's spring gives over the step when the depth changes steadily.
+    The law at the step's end alone (implicit) would overstate a compressing
+    spring's force by its change over the step, 30 % at a landing.
+    """
+    p, C = prob.params, prob.constraints
+    depth_next = _next(depth)
+    rate = (depth_next - depth) / ca.repmat(dt_node, 2, 1)
+    mean = (wheel_spring_force(p, depth, rate) + wheel_spring_force(p, depth_next, rate)) / 2
+    C.equal("wheel_law", wheel - mean / prob.bw)
+    # the law stays non-negative: a wheel leaving the ground is not pulled back
+    C.at_least("wheel_law_factor", 1 + p.wheel_damping * rate)
+    return depth * (depth + gap)
+
+
+def _start_on_springs(prob: OllieProblem, q0, depth0) -> None:
+    """The skater starts at rest on compliant wheels: their springs carry the
+    whole weight, with no net moment about the centre of mass (the board may
+    pitch a little for it). Without this the optimiser would start from
+    pre-loaded springs, energy a standing skater does not have."""
+    p = prob.params
+    forces = wheel_spring_force(p, depth0, 0.0)  # (2, 1) [N], at rest
+    points = kin.ground_points(q0, p)
+    com_x = kin.centre_of_mass(q0, p, rider_only=False)[0]
+    weight = p.total_mass * p.gravity
+    prob.constraints.equal("start_weight_on_wheels", (forces[0] + forces[1]) / weight - 1.0)
+    moment = forces[0] * (points[0][0] - com_x) + forces[1] * (points[1][0] - com_x)
+    prob.constraints.equal("start_no_moment", moment / weight)
 
 
 def _apply_schedule(prob: OllieProblem, schedule: ContactSchedule, h_before, h_after) -> None:
@@ -308,6 +370,8 @@ def _apply_schedule(prob: OllieProblem, schedule: ContactSchedule, h_before, h_a
             nodes = np.nonzero(active[i, : N - 1])[0]
             C.set_bounds(gaps, i, nodes + 1, upper=0.0)
             V.fix(force, i, ~active[i], 0.0)
+            if force == "wheel" and "wheel_depth" in V:  # no force, no depth
+                V.fix("wheel_depth", i, np.nonzero(~active[i, : N - 1])[0] + 1, 0.0)
     V.fix("stop_out", slice(None), slice(None), 0.0)
     V.fix("stop_in", slice(None), slice(None), 0.0)
     if not schedule.coulomb:
@@ -341,14 +405,22 @@ def _boundary_conditions(
     p, s, C, V = prob.params, prob.settings, prob.constraints, prob.variables
     last = s.nodes - 1
     # start: board level on its wheels, feet on the deck where the skater puts them
+    compliant = "wheel_depth" in V
+    if compliant:  # the wheels rest on their springs: the board's height is free
+        C.add("start_wheels_loaded", gap[:2, 0], -WHEEL_DEPTH_MAX, 0.0)
+        C.equal("start_wheel_depth", gap[:2, 0] + V["wheel_depth"][:, 0])
+        _start_on_springs(prob, q[:, 0], V["wheel_depth"][:, 0])
     if prob.design is None:
         V.fix("q", 0, 0, s.start_back_wheel_x + p.wheelbase / 2)
-        V.fix("q", 1, 0, start_ground + p.ground_clearance)
+        if not compliant:
+            V.fix("q", 1, 0, start_ground + p.ground_clearance)
     else:  # the start pose depends on the board being designed
         mp = prob.model
         C.equal("start_board_x", q[0, 0] - (s.start_back_wheel_x + mp.wheelbase / 2))
-        C.equal("start_board_y", q[1, 0] - (start_ground + mp.ground_clearance))
-    V.fix("q", 2, 0, 0.0)
+        if not compliant:
+            C.equal("start_board_y", q[1, 0] - (start_ground + mp.ground_clearance))
+    if not compliant:
+        V.fix("q", 2, 0, 0.0)
     C.equal("start_feet_along", along[:, 0], np.array([s.back_foot_start, s.front_foot_start]))
     C.equal("start_feet_on_deck", above[:, 0])
     moving = [0, 3]
@@ -375,7 +447,10 @@ def _boundary_conditions(
     else:
         prob.objective_parts["J_H"] = ca.MX(0)
     # end: both wheels down, feet over the trucks, rider upright and still
-    C.equal("end_wheels_down", gap[:2, last])
+    if compliant:  # on the ground: on its spring (the depth's rows close it)
+        C.add("end_wheels_down", gap[:2, last], -WHEEL_DEPTH_MAX, 0.0)
+    else:
+        C.equal("end_wheels_down", gap[:2, last])
     C.equal("end_feet_over_trucks", along[:, last], np.array([-s.feet_final, s.feet_final]))
     C.equal("end_feet_on_deck", above[:, last])
     for i in range(NQ):

@@ -63,10 +63,19 @@ class ProblemSettings:
     #: most power one leg's prismatic actuator delivers or absorbs [W] (None: no
     #: limit); countermovement jumps peak near 25 W/kg of body mass per leg
     leg_power_max: float | None = None
+    #: fastest change of one leg's force [N/s], rising or falling (None: no
+    #: limit): the rate of force development of a person's leg
+    leg_force_rate_max: float | None = None
     #: fastest extension or retraction of a prismatic leg [m/s] (None: speed_max)
     leg_extension_rate_max: float | None = None
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
+    #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
+    #: leaves the feet's load on the deck free
+    wheel_force_weight: float = 0.0
+    #: fastest descent [m/s] of either wheel over a step, world frame (None:
+    #: speed_max); free fall from 0.5 m reaches 3.1 m/s
+    wheel_descent_max: float | None = None
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
@@ -114,6 +123,14 @@ class ProblemSettings:
             raise ValueError(
                 f"leg_extension_rate_max must be positive [m/s], got {self.leg_extension_rate_max}"
             )
+        if self.leg_force_rate_max is not None and not self.leg_force_rate_max > 0:
+            raise ValueError(
+                f"leg_force_rate_max must be positive [N/s], got {self.leg_force_rate_max}"
+            )
+        if self.wheel_descent_max is not None and not self.wheel_descent_max > 0:
+            raise ValueError(
+                f"wheel_descent_max must be positive [m/s], got {self.wheel_descent_max}"
+            )
         if self.loaded_slip_max is not None and not self.loaded_slip_max > 0:
             raise ValueError(f"loaded_slip_max must be positive [m/s], got {self.loaded_slip_max}")
         if not self.step_factor_min <= self.step_factor_max:
@@ -124,6 +141,7 @@ class ProblemSettings:
             "step_height",
             "initial_speed_max",
             "contact_force_weight",
+            "wheel_force_weight",
             "height_effort_weight",
         ):
             if getattr(self, name) < 0:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.model import BODY_NAMES, SkaterParams
+from ollie_env.model import BODY_NAMES, SkaterParams, wheel_spring_force
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
 from trajopt.formulation.dynamics import eom_functions
@@ -27,7 +27,8 @@ TOLERANCES = {
     "impact_restitution": 1e-5,  # m/s
     "impact_energy": 1e-6,  # J gained (a physical impact loses energy)
     "impact_rules": 1e-5,  # N s, m/s: pushing impulses, closed contacts, friction
-    "penetration": 1e-5,  # m
+    "penetration": 1e-5,  # m (a compliant wheel's depth is its spring's, not penetration)
+    "wheel_law": 1e-5,  # BW: compliant wheels' forces against their spring law
     "negative_force": 1e-5,  # BW
     "complementarity": 1e-5,  # BW*m and BW*m/s
     "friction_cone": 1e-5,  # BW
@@ -99,11 +100,17 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     vel_err = np.abs(vel_step).max()
 
     gaps = ref["contact_gap"]
-    penetration = float(max(0.0, -gaps.min()))
+    wheel_idx = [ci["back_wheel"], ci["front_wheel"]]
+    rigid = [i for i in range(gaps.shape[1]) if not (p.compliant_wheels and i in wheel_idx)]
+    penetration = float(max(0.0, -gaps[:, rigid].min()))
     normals_bw = np.column_stack([wheels, f_n]) / bw
     negative = float(max(0.0, -normals_bw.min()))
-    gap_idx = [ci["back_wheel"], ci["front_wheel"]] + feet_idx
+    gap_idx = wheel_idx + feet_idx
     gap_next = np.vstack([gaps[1:, gap_idx], gaps[-1:, gap_idx]])
+    law = 0.0
+    if p.compliant_wheels:  # the wheels obey their spring law instead
+        law = _wheel_law_error(p, wheels, gaps[:, wheel_idx], t)
+        gap_next[:, :2] = 0.0
     comp = np.abs(normals_bw * gap_next).max()
     mu = p.foot_friction
     cone = float(max(0.0, (np.abs(f_t) - mu * f_n).max() / bw))
@@ -118,12 +125,25 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
         "integrator": float(max(pos_err, vel_err)),
         **impact,
         "penetration": penetration,
+        "wheel_law": law,
         "negative_force": negative,
         "complementarity": float(max(comp, sliding)),
         "friction_cone": cone,
         "friction_direction": opposing,
     }
     return AuditResult(errors)
+
+
+def _wheel_law_error(p: SkaterParams, forces: np.ndarray, gaps: np.ndarray, t: np.ndarray) -> float:
+    """Largest departure [BW] of compliant wheels' forces (N, 2) from their
+    law: the mean of the spring force at each step's two ends (the
+    transcription's rule, ``trajopt.formulation.problem``), depth ``-gap``."""
+    depth = np.maximum(-gaps, 0.0)
+    depth_next = np.vstack([depth[1:], depth[-1:]])
+    dt = np.append(np.diff(t), t[-1] - t[-2])[:, None]
+    rate = (depth_next - depth) / dt
+    law = (wheel_spring_force(p, depth, rate) + wheel_spring_force(p, depth_next, rate)) / 2
+    return float(np.abs(forces - law).max() / p.body_weight)
 
 
 def _impact_errors(p: SkaterParams, ref: ReferenceMotion, i: int, k: int, kind: str) -> dict:

@@ -66,9 +66,15 @@ def check_facts(ref: ReferenceMotion, s: ProblemSettings) -> list[Fact]:
         )
     air = metrics.airborne_mask(ref)
     add("board airborne", air.any(), f"airtime {metrics.airtime(ref):.3f} s")
+    compliant = ref.meta["params"].get("wheel_stiffness", 0.0) > 0
+
+    def on_ground(node: int) -> bool:
+        """Both wheels down; a compliant wheel stands sunk in, on its spring."""
+        return bool((gaps[node] if compliant else np.abs(gaps[node])).max() < GAP_TOL)
+
     add(
         "lands on both wheels",
-        np.abs(gaps[last]).max() < GAP_TOL,
+        on_ground(last),
         f"final wheel gaps {gaps[last].round(4).tolist()} m",
     )
     along = _feet_along(ref)
@@ -102,13 +108,13 @@ def check_facts(ref: ReferenceMotion, s: ProblemSettings) -> list[Fact]:
         x = ref["contact_point"][:, :2, 0]
         add(
             "starts " + ("on top of the step" if s.step_down else "below the step"),
-            (x[0] < s.step_edge_x).all() and np.abs(gaps[0]).max() < GAP_TOL,
+            (x[0] < s.step_edge_x).all() and on_ground(0),
             f"wheels at x = {x[0].round(3).tolist()} m",
         )
         add(
             ("lands below the step" if s.step_down else "lands on top of the step")
             + " with both wheels",
-            (x[last] > s.step_edge_x).all() and np.abs(gaps[last]).max() < GAP_TOL,
+            (x[last] > s.step_edge_x).all() and on_ground(last),
             f"wheels at x = {x[last].round(3).tolist()} m",
         )
     return facts
