@@ -216,7 +216,10 @@ def transcribe(
     acc = node_accelerations(dq, dt, g, k, start, acc_k)
     prob.derived["acc"] = acc
     C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in, *mapped))
-    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * dq[:, 1:]
+    step_velocity = dq[:, 1:]
+    if s.position_rule == "trapezoid":  # from the velocity the step starts from
+        step_velocity = (dq_eom[:, :-1] + dq[:, 1:]) / 2
+    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * step_velocity
     C.equal("integrate_q", pos_res)
 
     if s.leg_power_max is not None:

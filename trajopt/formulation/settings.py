@@ -30,6 +30,7 @@ IMPACT_MAPS = ("system", "board", "paper")
 IMPACT_ALIASES = {"consistent": "board"}
 #: what a solve minimises: the paper's effort, or minus the ollie's height
 OBJECTIVES = ("effort", "height")
+POSITION_RULES = ("euler", "trapezoid")
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,10 @@ class ProblemSettings:
     leg_force_rate_max: float | None = None
     #: fastest extension or retraction of a prismatic leg [m/s] (None: speed_max)
     leg_extension_rate_max: float | None = None
+    #: how a step moves the positions: "euler" (semi-implicit, with the
+    #: step's end velocity) or "trapezoid" (the mean of its two ends: exact
+    #: for the constant acceleration a node's forces give)
+    position_rule: str = "euler"
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
@@ -96,6 +101,10 @@ class ProblemSettings:
             object.__setattr__(self, "impact", IMPACT_ALIASES[self.impact])
         if self.impact not in IMPACT_MAPS:
             raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
+        if self.position_rule not in POSITION_RULES:
+            raise ValueError(
+                f"position_rule must be one of {POSITION_RULES}, got {self.position_rule!r}"
+            )
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if self.objective == "height" and self.peak_node is None:

@@ -85,7 +85,10 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
 
     dt = np.diff(t)
-    pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * dq[1:]).max()
+    step_velocity = dq[1:]
+    if settings.get("position_rule", "euler") == "trapezoid":
+        step_velocity = (dq_step[:-1] + dq[1:]) / 2
+    pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * step_velocity).max()
     vel_step = dq[1:] - dq_step[:-1] - dt[:, None] * ddq[:-1]
     impact = {"impact": 0.0, "impact_restitution": 0.0, "impact_energy": 0.0, "impact_rules": 0.0}
     for i, k in enumerate(impacts):
