@@ -294,6 +294,8 @@ def transcribe(
     torques = u[[0, 1, 3], :]
     prob.objective_parts["J_F"] = ca.sum2(ca.sum1(forces**2) * dt_node)
     prob.objective_parts["J_tau"] = ca.sum2(ca.sum1(torques**2) * dt_node)
+    rates = (u[:, 1:] - u[:, :-1]) / ca.repmat(dt, NU, 1)  # [BW/s, BW m/s]
+    prob.objective_parts["J_R"] = s.effort_rate_weight * ca.sum2(ca.sum1(rates**2) * dt)
     # an absorbed landing: contact forces cost too (a slam concentrates them
     # in one step, which their square charges for)
     contact = (s.contact_force_weight + s.wheel_force_weight) * ca.sum1(wheel**2)

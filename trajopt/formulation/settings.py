@@ -75,6 +75,9 @@ class ProblemSettings:
     position_rule: str = "euler"
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
+    #: weight of J_R, the efforts' rates of change squared over time [per
+    #: BW^2/s]: a cost on pumping the legs fast
+    effort_rate_weight: float = 0.0
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
     #: leaves the feet's load on the deck free
     wheel_force_weight: float = 0.0
@@ -88,7 +91,7 @@ class ProblemSettings:
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
     objective: str = "effort"
-    #: weight of J_F + J_tau + J_C under the height objective [m per BW^2 s]
+    #: weight of J_F + J_tau + J_C + J_R under the height objective [m per BW^2 s]
     height_effort_weight: float = 0.05
     #: board geometry the optimiser chooses, comma-separated keys of
     #: trajopt.formulation.design.DESIGN_BOUNDS ("": the board is given)
@@ -151,6 +154,7 @@ class ProblemSettings:
             "initial_speed_max",
             "contact_force_weight",
             "wheel_force_weight",
+            "effort_rate_weight",
             "height_effort_weight",
         ):
             if getattr(self, name) < 0:

@@ -1,0 +1,165 @@
+"""Physical fidelity of a setting over several cold solves, not one.
+
+One solve per setting says little: a setting moves the solve to another local
+optimum (docs/physical_fidelity.md). This benchmark solves a manoeuvre from
+the default guess and from seeded perturbations of it, for each variant of
+the settings, and measures every solved reference as the issue's targets do:
+the simulator's tracking replay (board RMS, worst contact event, ollie
+succeeded), the one-step defects (p90 and maximum away from the strike) and
+the peak take-off and landing GRFs.
+
+    python benchmarks/fidelity_seeds.py SO --seeds 4 --jobs 2 \
+        --variant default= \
+        --variant "rate 1e-5=effort_rate_weight=1e-5" \
+        --out benchmarks/results/fidelity_so.md
+
+A variant is ``LABEL=KEY=VALUE,KEY=VALUE`` (``LABEL=`` for the defaults).
+Writes a Markdown table (medians, and how many solves meet each target) and
+the rows as JSON beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):  # one BLAS thread per solve
+    os.environ.setdefault(_name, "1")
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ollie_env.atomic import write_text_atomic  # noqa: E402
+from ollie_env.metrics import peak_grf_bw  # noqa: E402
+from trajopt.formulation.settings import MANOEUVRES, build_settings  # noqa: E402
+from trajopt.outputs.check import (  # noqa: E402
+    BOARD_RMS_TARGET,
+    EVENT_TARGET,
+    check_reference,
+    one_step_summary,  # noqa: E402
+)
+from trajopt.outputs.export import solution_reference  # noqa: E402
+from trajopt.solver.solve import solve_cold  # noqa: E402
+
+
+def parse_variant(text: str) -> tuple[str, dict[str, str]]:
+    """``LABEL=KEY=VALUE,KEY=VALUE`` -> (label, overrides)."""
+    label, sep, rest = text.partition("=")
+    if not sep or not label:
+        raise SystemExit(f"error: --variant {text!r} is not LABEL=KEY=VALUE,... (or LABEL=)")
+    overrides = {}
+    for item in filter(None, rest.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"error: --variant {text!r}: {item!r} is not KEY=VALUE")
+        overrides[key.strip()] = value.strip()
+    return label, overrides
+
+
+def run_one(job: tuple[str, str, dict[str, str], int | None]) -> dict:
+    """Solve one (variant, seed) and measure its reference."""
+    manoeuvre, label, overrides, seed = job
+    params, settings = build_settings(manoeuvre, overrides)
+    start = time.perf_counter()
+    result = solve_cold(params, settings, seed=seed, printer=None)
+    row = {"variant": label, "seed": seed, "wall_time": time.perf_counter() - start}
+    ref = solution_reference(params, settings, result)
+    row["solved"] = bool(ref.meta["solver"]["solved"])
+    if not row["solved"]:
+        return row
+    tracking = check_reference(ref)[1]
+    one_step = one_step_summary(ref)
+    grf = peak_grf_bw(ref)
+    row.update(
+        contact_sequence=result.contact_sequence,
+        board_rms=tracking.board_rms,
+        worst_event=tracking.worst_event,
+        ollie=tracking.success,
+        tracks=tracking.meets_targets,
+        one_step_p90=one_step.p90,
+        one_step_max=float(one_step.away.max()),
+        takeoff_bw=grf["takeoff"],
+        landing_bw=grf["landing"],
+    )
+    return row
+
+
+def describe(row: dict) -> str:
+    """One progress line for a finished solve."""
+    head = f"{row['variant'] or 'defaults'} seed {row['seed']}"
+    if not row["solved"]:
+        return f"{head}: not solved ({row['wall_time']:.0f} s)"
+    return (
+        f"{head}: RMS {100 * row['board_rms']:.1f} cm, event {row['worst_event']:g}, "
+        f"ollie {'yes' if row['ollie'] else 'no'}, one step p90 {row['one_step_p90']:.2f} "
+        f"({row['wall_time']:.0f} s)"
+    )
+
+
+def _median(rows: list[dict], key: str) -> float:
+    values = [r[key] for r in rows if r[key] != float("inf")]
+    return statistics.median(values) if values else float("inf")
+
+
+def table(manoeuvre: str, rows: list[dict], labels: list[str]) -> str:
+    lines = [
+        f"| {manoeuvre} variant | solved | tracks (RMS <= {BOARD_RMS_TARGET * 100:g} cm, "
+        f"events <= {EVENT_TARGET:g}, ollie) | ollie succeeds | median board RMS | "
+        "median one step p90 / max [m/s] | median take-off / landing [BW] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label in labels:
+        mine = [r for r in rows if r["variant"] == label]
+        ok = [r for r in mine if r["solved"]]
+        if not ok:
+            lines.append(f"| {label or 'defaults'} | 0/{len(mine)} | | | | | |")
+            continue
+        lines.append(
+            f"| {label or 'defaults'} | {len(ok)}/{len(mine)} | "
+            f"{sum(r['tracks'] for r in ok)}/{len(ok)} | {sum(r['ollie'] for r in ok)}/{len(ok)} | "
+            f"{100 * _median(ok, 'board_rms'):.1f} cm | "
+            f"{_median(ok, 'one_step_p90'):.2f} / {_median(ok, 'one_step_max'):.2f} | "
+            f"{_median(ok, 'takeoff_bw'):.2f} / {_median(ok, 'landing_bw'):.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("manoeuvre", choices=MANOEUVRES)
+    parser.add_argument("--seeds", type=int, default=4, help="seeded solves besides the default")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--variant", action="append", required=True, help="LABEL=KEY=VALUE,...")
+    parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
+    args = parser.parse_args(argv)
+    if args.seeds < 0 or args.jobs < 1:
+        raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
+    if args.out.suffix != ".md":
+        raise SystemExit(f"error: --out must end in .md, got {args.out}")
+    variants = [parse_variant(v) for v in args.variant]
+    for label, overrides in variants:  # bad settings fail now, not in a worker
+        try:
+            build_settings(args.manoeuvre, overrides)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SystemExit(f"error: --variant {label!r}: {exc}") from None
+    seeds = [None, *range(args.seeds)]
+    jobs = [(args.manoeuvre, label, o, seed) for label, o in variants for seed in seeds]
+    rows = []
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for row in pool.map(run_one, jobs):
+            rows.append(row)
+            print(f"[{len(rows)}/{len(jobs)}] {describe(row)}", flush=True)
+    text = table(args.manoeuvre, rows, [label for label, _ in variants])
+    write_text_atomic(args.out, text)
+    write_text_atomic(args.out.with_suffix(".json"), json.dumps(rows, indent=1, default=str))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
