@@ -150,10 +150,14 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [None, *range(args.seeds)]
     jobs = [(args.manoeuvre, label, o, seed) for label, o in variants for seed in seeds]
     rows = []
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for row in pool.map(run_one, jobs):
+    pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
+    try:
+        for row in pool.map(run_one, jobs) if pool else map(run_one, jobs):
             rows.append(row)
             print(f"[{len(rows)}/{len(jobs)}] {describe(row)}", flush=True)
+    finally:
+        if pool:
+            pool.shutdown()
     text = table(args.manoeuvre, rows, [label for label, _ in variants])
     write_text_atomic(args.out, text)
     write_text_atomic(args.out.with_suffix(".json"), json.dumps(rows, indent=1, default=str))

@@ -1,0 +1,44 @@
+"""benchmarks/fidelity_seeds.py: variants parse, bad ones fail early, a run
+measures each solved reference as the check does."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location(
+    "fidelity_seeds", ROOT / "benchmarks/fidelity_seeds.py"
+)
+fidelity = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(fidelity)
+
+
+def test_variants_parse_and_bad_ones_fail_before_any_solve(tmp_path):
+    assert fidelity.parse_variant("defaults=") == ("defaults", {})
+    assert fidelity.parse_variant("a=position_rule=trapezoid,effort_rate_weight=1e-5") == (
+        "a",
+        {"position_rule": "trapezoid", "effort_rate_weight": "1e-5"},
+    )
+    for bad in ("nolabel", "=x=1", "a=x"):
+        with pytest.raises(SystemExit, match="--variant"):
+            fidelity.parse_variant(bad)
+    out = tmp_path / "f.md"
+    with pytest.raises(SystemExit, match="unknown setting"):
+        fidelity.main(["OD", "--variant", "a=nosuch=1", "--out", str(out)])
+    assert not out.exists()
+
+
+def test_one_solve_is_measured_like_the_check(tmp_path):
+    out = tmp_path / "od.md"
+    assert (
+        fidelity.main(["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", "--out", str(out)])
+        == 0
+    )
+    (row,) = json.loads(out.with_suffix(".json").read_text())
+    assert row["solved"] and row["ollie"]
+    assert 0 < row["board_rms"] < 0.03 and row["one_step_max"] < 1.0
+    assert "| d | 1/1 | 1/1 | 1/1 |" in out.read_text()
