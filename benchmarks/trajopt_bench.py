@@ -8,6 +8,9 @@ between function evaluations and the rest; writes the table as Markdown and
 the raw rows as JSON.
 
     python benchmarks/trajopt_bench.py --seeds 20 --jobs 2 --out benchmarks/results
+
+``--set KEY=VALUE`` (repeatable) benchmarks a setting instead of the defaults;
+give it its own ``--out``.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.solver.solve import solve_cold  # noqa: E402
 
 
-def run_one(job: tuple[str, int | None, int]) -> dict:
-    manoeuvre, seed, nodes = job
-    params, settings = build_settings(manoeuvre, {"nodes": nodes})
+def run_one(job: tuple[str, int | None, int, dict[str, str]]) -> dict:
+    manoeuvre, seed, nodes, overrides = job
+    params, settings = build_settings(manoeuvre, {**overrides, "nodes": nodes})
     start = time.perf_counter()
     result = solve_cold(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
@@ -92,9 +95,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nodes", type=int, default=60)
     parser.add_argument("--jobs", type=int, default=2, help="parallel solves")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for every solve"
+    )
     args = parser.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"error: --set {item!r} is not KEY=VALUE")
+        overrides[key.strip()] = value.strip()
+    for m in args.manoeuvres:  # a bad setting fails now, not in a worker
+        try:
+            build_settings(m.upper(), overrides)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SystemExit(f"error: --set: {exc}") from None
     jobs = [
-        (m.upper(), seed, args.nodes)
+        (m.upper(), seed, args.nodes, overrides)
         for m in args.manoeuvres
         for seed in [None, *range(1, args.seeds + 1)]
     ]
