@@ -36,12 +36,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from ollie_env.metrics import peak_grf_bw  # noqa: E402
-from trajopt.formulation.settings import MANOEUVRES, build_settings  # noqa: E402
+from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import (  # noqa: E402
     BOARD_RMS_TARGET,
     EVENT_TARGET,
     check_reference,
-    one_step_summary,  # noqa: E402
+    one_step_summary,
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.solver.solve import solve_cold  # noqa: E402
@@ -52,13 +52,10 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
     label, sep, rest = text.partition("=")
     if not sep or not label:
         raise SystemExit(f"error: --variant {text!r} is not LABEL=KEY=VALUE,... (or LABEL=)")
-    overrides = {}
-    for item in filter(None, rest.split(",")):
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"error: --variant {text!r}: {item!r} is not KEY=VALUE")
-        overrides[key.strip()] = value.strip()
-    return label, overrides
+    try:
+        return label, parse_overrides([item for item in rest.split(",") if item])
+    except ValueError as exc:
+        raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
 def run_one(job: tuple[str, str, dict[str, str], int | None]) -> dict:

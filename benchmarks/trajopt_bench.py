@@ -33,7 +33,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
-from trajopt.formulation.settings import MANOEUVRES, build_settings  # noqa: E402
+from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.solver.solve import solve_cold  # noqa: E402
 
@@ -99,17 +99,12 @@ def main(argv: list[str] | None = None) -> int:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for every solve"
     )
     args = parser.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"error: --set {item!r} is not KEY=VALUE")
-        overrides[key.strip()] = value.strip()
-    for m in args.manoeuvres:  # a bad setting fails now, not in a worker
-        try:
+    try:  # a bad setting fails now, not in a worker
+        overrides = parse_overrides(args.set)
+        for m in args.manoeuvres:
             build_settings(m.upper(), overrides)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SystemExit(f"error: --set: {exc}") from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SystemExit(f"error: --set: {exc}") from None
     jobs = [
         (m.upper(), seed, args.nodes, overrides)
         for m in args.manoeuvres

@@ -81,6 +81,17 @@ def wheel_spring_force(params: SkaterParams, depth, rate):
     return params.wheel_stiffness * depth * (1 + params.wheel_damping * rate)
 
 
+def mean_wheel_spring_force(params: SkaterParams, depth, depth_next, rate):
+    """The spring force [N] over a step whose depth goes from ``depth`` to
+    ``depth_next`` [m] at ``rate`` [m/s], (depth_next - depth) / dt: the mean
+    of the law at the step's two ends (the trapezoidal rule). It is the force
+    of the optimiser's step and what ``trajopt audit`` checks a file's
+    forces against."""
+    return (
+        wheel_spring_force(params, depth, rate) + wheel_spring_force(params, depth_next, rate)
+    ) / 2
+
+
 @dataclass(frozen=True)
 class SkaterParams:
     """Primary physical quantities of the skateboard and rider (SI units).

@@ -74,7 +74,9 @@ class SimBuilder:
         grip.filter = pymunk.ShapeFilter(categories=_GRIP, mask=_FOOT)
         self.grip = grip
         self.wheels = []
-        for x in (-p.wheelbase / 2, p.wheelbase / 2):
+        #: each wheel's ground-contact point in the board's frame [m]
+        self.wheel_points = [(x, -p.ground_clearance) for x in (-p.wheelbase / 2, p.wheelbase / 2)]
+        for x, _ in self.wheel_points:
             wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
             wheel.elasticity, wheel.friction = 0.0, 0.0
             # compliant wheels meet the ground through the simulator's spring
@@ -82,7 +84,6 @@ class SimBuilder:
             mask = 0 if p.compliant_wheels else _GROUND
             wheel.filter = pymunk.ShapeFilter(categories=_BOARD, mask=mask)
             self.wheels.append(wheel)
-        self.wheel_points = [(x, -p.ground_clearance) for x in (-p.wheelbase / 2, p.wheelbase / 2)]
         self._shapes += [*self.deck_ends, grip, *self.wheels]
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):

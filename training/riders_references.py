@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ollie_env.model import SkaterParams
+
 DEFAULT_SEED = Path("ollie_env/references/so.npz")
 
 
@@ -55,8 +57,7 @@ def reference_mass(path: Path) -> float:
     """The rider mass [kg] of a reference file: every link but the board."""
     with np.load(path, allow_pickle=False) as data:
         params = json.loads(str(data["meta"]))["params"]
-    legs = params["upper_leg_mass"] + params["lower_leg_mass"]
-    return round(params["torso_mass"] + params["pelvis_mass"] + 2 * legs, 6)
+    return round(SkaterParams.from_dict(params).rider_mass, 6)
 
 
 def file_name(mass: float) -> str:

@@ -18,19 +18,10 @@ from trajopt.formulation.settings import (
     OBJECTIVES,
     build_settings,
     load_config_file,
+    parse_overrides,
 )
 from trajopt.outputs.files import check_writable
 from trajopt.solver.interrupt import Interrupted, handle_stop_signals
-
-
-def _parse_sets(items: list[str]) -> dict[str, str]:
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"--set expects key=value, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
-    return out
 
 
 def _repeatable(parser, flag: str, dest: str, metavar: str, text: str) -> None:
@@ -181,7 +172,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     overrides: dict = {}
     if args.config:
         overrides.update(load_config_file(args.config))
-    overrides.update(_parse_sets(args.sets))
+    overrides.update(parse_overrides(args.sets))
     if args.nodes is not None:
         overrides["nodes"] = args.nodes
     if args.impact is not None:
@@ -336,7 +327,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be at least 1, got {args.workers}")
     if not args.time_limit > 0:
         raise ValueError(f"--time-limit must be positive, got {args.time_limit}")
-    fixed = _parse_sets(args.sets)
+    fixed = parse_overrides(args.sets)
     if args.objective is not None:
         fixed["objective"] = args.objective
     space = build_space(args.manoeuvre, args.grid, args.ranges, args.samples, args.seed, fixed)

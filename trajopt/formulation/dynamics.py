@@ -184,3 +184,11 @@ def forward_dynamics(p: SkaterParams, q, dq, u=None, wheel=None, feet=None, stop
     mass = np.asarray(f["mass_matrix"](q))
     rhs = -np.asarray(f["residual"](q, dq, zeros(NQ), u, wheel, feet, stops)).ravel()
     return np.linalg.solve(mass, rhs)
+
+
+def step_velocity(rule: str, start, end):
+    """The velocity a step moves the positions with (``ProblemSettings.position_rule``):
+    its end velocity ("euler", semi-implicit) or the mean of its start and end
+    ("trapezoid", exact for the step's constant acceleration). Numbers or
+    CasADi symbols, columns per step."""
+    return (start + end) / 2 if rule == "trapezoid" else end

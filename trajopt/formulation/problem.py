@@ -16,10 +16,17 @@ import casadi as ca
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.model import NQ, NU, U_IS_FORCE, SkaterParams, wheel_spring_force
+from ollie_env.model import (
+    NQ,
+    NU,
+    U_IS_FORCE,
+    SkaterParams,
+    mean_wheel_spring_force,
+    wheel_spring_force,
+)
 from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
-from trajopt.formulation.dynamics import eom_functions, mass_scale
+from trajopt.formulation.dynamics import eom_functions, mass_scale, step_velocity
 from trajopt.formulation.impact_nlp import add_impact
 from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
@@ -216,10 +223,9 @@ def transcribe(
     acc = node_accelerations(dq, dt, g, k, start, acc_k)
     prob.derived["acc"] = acc
     C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in, *mapped))
-    step_velocity = dq[:, 1:]
-    if s.position_rule == "trapezoid":  # from the velocity the step starts from
-        step_velocity = (dq_eom[:, :-1] + dq[:, 1:]) / 2
-    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * step_velocity
+    # the step starts from dq_eom (after the impact at the strike node)
+    velocity = step_velocity(s.position_rule, dq_eom[:, :-1], dq[:, 1:])
+    pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * velocity
     C.equal("integrate_q", pos_res)
 
     if s.leg_power_max is not None:
@@ -332,7 +338,7 @@ def _compliant_wheels(prob: OllieProblem, wheel, depth, gap, dt_node) -> ca.MX:
     p, C = prob.params, prob.constraints
     depth_next = _next(depth)
     rate = (depth_next - depth) / ca.repmat(dt_node, 2, 1)
-    mean = (wheel_spring_force(p, depth, rate) + wheel_spring_force(p, depth_next, rate)) / 2
+    mean = mean_wheel_spring_force(p, depth, depth_next, rate)
     C.equal("wheel_law", wheel - mean / prob.bw)
     # the law stays non-negative: a wheel leaving the ground is not pulled back
     C.at_least("wheel_law_factor", 1 + p.wheel_damping * rate)
@@ -375,7 +381,7 @@ def _apply_schedule(prob: OllieProblem, schedule: ContactSchedule, h_before, h_a
             nodes = np.nonzero(active[i, : N - 1])[0]
             C.set_bounds(gaps, i, nodes + 1, upper=0.0)
             V.fix(force, i, ~active[i], 0.0)
-            if force == "wheel" and "wheel_depth" in V:  # no force, no depth
+            if force == "wheel" and prob.params.compliant_wheels:  # no force, no depth
                 V.fix("wheel_depth", i, np.nonzero(~active[i, : N - 1])[0] + 1, 0.0)
     V.fix("stop_out", slice(None), slice(None), 0.0)
     V.fix("stop_in", slice(None), slice(None), 0.0)
@@ -410,7 +416,7 @@ def _boundary_conditions(
     p, s, C, V = prob.params, prob.settings, prob.constraints, prob.variables
     last = s.nodes - 1
     # start: board level on its wheels, feet on the deck where the skater puts them
-    compliant = "wheel_depth" in V
+    compliant = p.compliant_wheels
     if compliant:  # the wheels rest on their springs: the board's height is free
         C.add("start_wheels_loaded", gap[:2, 0], -WHEEL_DEPTH_MAX, 0.0)
         C.equal("start_wheel_depth", gap[:2, 0] + V["wheel_depth"][:, 0])

@@ -326,6 +326,17 @@ def _line_of(text: str, key: str) -> int | str:
     return "?"
 
 
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """``["key=value", ...]`` (the CLI's ``--set``) as a dict of strings."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
 def build_settings(
     manoeuvre: str, overrides: Mapping[str, Any] | None = None
 ) -> tuple[SkaterParams, ProblemSettings]:

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ollie_env import kinematics as kin
-from ollie_env.model import BODY_NAMES, SkaterParams, wheel_spring_force
+from ollie_env.model import BODY_NAMES, SkaterParams, mean_wheel_spring_force
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
-from trajopt.formulation.dynamics import eom_functions
+from trajopt.formulation.dynamics import eom_functions, step_velocity
 from trajopt.formulation.impact import IMPACT_CONTACTS, impact_errors
 from trajopt.formulation.problem import eom_row_scale
 
@@ -85,10 +85,8 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
 
     dt = np.diff(t)
-    step_velocity = dq[1:]
-    if settings.get("position_rule", "euler") == "trapezoid":
-        step_velocity = (dq_step[:-1] + dq[1:]) / 2
-    pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * step_velocity).max()
+    velocity = step_velocity(settings.get("position_rule", "euler"), dq_step[:-1], dq[1:])
+    pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * velocity).max()
     vel_step = dq[1:] - dq_step[:-1] - dt[:, None] * ddq[:-1]
     impact = {"impact": 0.0, "impact_restitution": 0.0, "impact_energy": 0.0, "impact_rules": 0.0}
     for i, k in enumerate(impacts):
@@ -144,8 +142,7 @@ def _wheel_law_error(p: SkaterParams, forces: np.ndarray, gaps: np.ndarray, t: n
     depth = np.maximum(-gaps, 0.0)
     depth_next = np.vstack([depth[1:], depth[-1:]])
     dt = np.append(np.diff(t), t[-1] - t[-2])[:, None]
-    rate = (depth_next - depth) / dt
-    law = (wheel_spring_force(p, depth, rate) + wheel_spring_force(p, depth_next, rate)) / 2
+    law = mean_wheel_spring_force(p, depth, depth_next, (depth_next - depth) / dt)
     return float(np.abs(forces - law).max() / p.body_weight)
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ollie_env import metrics
+from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation.settings import ProblemSettings
 
@@ -66,7 +67,7 @@ def check_facts(ref: ReferenceMotion, s: ProblemSettings) -> list[Fact]:
         )
     air = metrics.airborne_mask(ref)
     add("board airborne", air.any(), f"airtime {metrics.airtime(ref):.3f} s")
-    compliant = ref.meta["params"].get("wheel_stiffness", 0.0) > 0
+    compliant = SkaterParams.from_dict(ref.meta["params"]).compliant_wheels
 
     def on_ground(node: int) -> bool:
         """Both wheels down; a compliant wheel stands sunk in, on its spring."""
