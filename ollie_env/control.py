@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,3 +58,37 @@ def pd_effort(
 
 #: Stiff gains for a loop at the physics rate: ``trajopt check``'s default.
 PHYSICS_RATE_GAINS = TrackingGains(3000.0, 100.0, 30000.0, 1000.0, rate="physics")
+
+
+def pd_reach(
+    pd_range: str | Mapping[str, float] | None,
+    kp: np.ndarray,
+    effort_high: np.ndarray,
+    default: tuple[float, float],
+) -> np.ndarray:
+    """How far an action of +-1 moves each PD target, in ``U_NAMES`` order [rad, m].
+
+    ``pd_range`` is ``None`` (``default``, a (hinge rad, leg m) pair), a mapping
+    with the keys ``"hinge"`` [rad] and/or ``"leg"`` [m] (the rest from
+    ``default``), or ``"effort"``: ``effort_high / kp`` per actuator, so that at
+    zero tracking error the action alone spans each actuator's effort bounds.
+    Without feedforward that is the reach a PD-only policy needs to hold the
+    rider's weight and push the ollie at all (see ``docs/policies.md``).
+    """
+    if pd_range is None:
+        hinge, leg = default
+    elif isinstance(pd_range, str):
+        if pd_range != "effort":
+            raise ValueError(f"pd_range must be 'effort', a mapping or None, got {pd_range!r}")
+        return np.asarray(effort_high, dtype=float) / np.asarray(kp, dtype=float)
+    elif isinstance(pd_range, Mapping):
+        unknown = set(pd_range) - {"hinge", "leg"}
+        if unknown:
+            raise ValueError(f"pd_range keys are 'hinge' and 'leg', got {sorted(unknown)}")
+        hinge, leg = (float(pd_range.get(k, d)) for k, d in zip(("hinge", "leg"), default))
+    else:
+        raise TypeError(f"pd_range must be 'effort', a mapping or None, got {pd_range!r}")
+    for name, value in (("hinge", hinge), ("leg", leg)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"pd_range[{name!r}] must be a positive number, got {value!r}")
+    return np.array([leg if f else hinge for f in U_IS_FORCE])

@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import features as ft
-from .control import TrackingGains
+from .control import TrackingGains, pd_reach
 from .env_spec import (
     CONTACT_NAMES,
     CONTACT_TOL,
@@ -40,7 +40,7 @@ from .env_spec import (
 from .env_tracking import TrackingTerms
 from .ground import Ground
 from .metrics import peak_wheel_height
-from .model import JOINT_DOFS, NU, U_IS_FORCE, SkaterParams
+from .model import JOINT_DOFS, NU, SkaterParams
 from .reference import ReferenceError, ReferenceMotion
 from .sim import OllieSim, SimConfig
 from .success import ollie_outcome
@@ -76,7 +76,8 @@ class OllieEnv(TrackingTerms, gym.Env):
 
     - ``action_mode="pd"`` (default): targets for PD controllers on the five
       joint coordinates, as offsets from the reference's joint coordinates at
-      the current node (+-1 is +-0.5 rad at the hinges, +-0.1 m at the legs).
+      the current node (+-1 is +-0.5 rad at the hinges, +-0.1 m at the legs,
+      unless ``pd_range`` says otherwise).
       With ``feedforward=True`` (default) the reference's own efforts are
       added, so the zero action replays the reference with PD tracking.
     - ``action_mode="effort"``: efforts directly, +-1 being the model's bounds
@@ -160,7 +161,7 @@ class OllieEnv(TrackingTerms, gym.Env):
     feedforward=True, reward_weights=None, reward_scales=None,
     reference_state_init=True, early_termination=True, obs_noise=0.0,
     init_noise=0.0, render_mode=None, params=None, gains=None, sim_config=None,
-    landing_bonus=0.0)``
+    landing_bonus=0.0, pd_range=None)``
 
     - ``manoeuvre``: "SO", "RO", "OD" or "OU", the shipped references.
     - ``reference``: path of any reference file; overrides ``manoeuvre``.
@@ -168,6 +169,11 @@ class OllieEnv(TrackingTerms, gym.Env):
       domain randomisation); the reference is not re-solved.
     - ``gains``: :class:`~ollie_env.control.TrackingGains` (or a dict of them) of
       the PD mode.
+    - ``pd_range``: how far an action of +-1 moves a PD target: ``None``
+      (+-0.5 rad, +-0.1 m), ``{"hinge": rad, "leg": m}``, or ``"effort"``
+      (effort bound / kp per actuator: the action alone spans the effort
+      bounds, which a policy without feedforward needs to bear the rider's
+      weight; see :func:`ollie_env.control.pd_reach`).
     - ``sim_config``: :class:`~ollie_env.sim.SimConfig` (physics substeps,
       solver iterations, collision search); default ``ENV_SIM_CONFIG``: 10
       substeps per step of 10 iterations each, a spatial hash of 2 m cells.
@@ -203,6 +209,7 @@ class OllieEnv(TrackingTerms, gym.Env):
         gains: TrackingGains | Mapping[str, float] | None = None,
         sim_config: SimConfig | None = None,
         landing_bonus: float = 0.0,
+        pd_range: str | Mapping[str, float] | None = None,
     ):
         self.reference = load_reference(manoeuvre, reference)
         if action_mode not in ("pd", "effort"):
@@ -241,7 +248,8 @@ class OllieEnv(TrackingTerms, gym.Env):
         self.kp, self.kd = gains.arrays()
         lo, hi = self.params.effort_bounds()
         self.effort_low, self.effort_high = np.array(lo), np.array(hi)
-        self.pd_range = np.array([PD_RANGE_LEG if f else PD_RANGE_HINGE for f in U_IS_FORCE])
+        default_reach = (PD_RANGE_HINGE, PD_RANGE_LEG)
+        self.pd_range = pd_reach(pd_range, self.kp, self.effort_high, default_reach)
 
         self._prepare_reference()
         self.action_space = spaces.Box(-1.0, 1.0, (NU,), np.float32)

@@ -197,6 +197,40 @@ def test_zero_pd_action_with_feedforward_is_the_tracking_replay():
     assert info["is_success"] is True and info["ollie"]["landed"]
 
 
+def test_effort_reach_lets_pd_targets_alone_carry_the_feedforward():
+    """With ``pd_range="effort"`` a PD-only action can express the reference's efforts.
+
+    The action ``u_ref / (kp * reach)`` without feedforward replays what the zero
+    action does with it; at the default reach the same action leaves [-1, 1]
+    already at standing (about 500 N per leg against kp * 0.1 m = 300 N).
+    """
+
+    def board_path(feedforward: bool, pd_range=None) -> np.ndarray:
+        env = gym.make(
+            "Ollie-v0",
+            manoeuvre="OD",
+            feedforward=feedforward,
+            pd_range=pd_range,
+            reference_state_init=False,
+            early_termination=False,
+        )
+        inner = env.unwrapped
+        env.reset(seed=0)
+        path = [inner.sim.bodies["board"].position]
+        for k in range(inner.reference.nodes - 1):
+            action = np.zeros(5) if feedforward else inner.ref_u[k] / (inner.kp * inner.pd_range)
+            assert np.all(np.abs(action) <= 1.0)
+            env.step(action)
+            path.append(inner.sim.bodies["board"].position)
+        return np.array(path)
+
+    np.testing.assert_allclose(board_path(False, "effort"), board_path(True), atol=1e-6)
+    inner = gym.make("Ollie-v0", manoeuvre="OD", feedforward=False).unwrapped
+    assert np.max(np.abs(inner.ref_u[0] / (inner.kp * inner.pd_range))) > 1.0
+    wide = gym.make("Ollie-v0", manoeuvre="OD", pd_range="effort").unwrapped
+    np.testing.assert_allclose(wide.kp * wide.pd_range, wide.effort_high)
+
+
 def test_a_fall_terminates_the_episode():
     env = gym.make("Ollie-v0", action_mode="effort", reference_state_init=False)
     env.reset(seed=0)
@@ -293,6 +327,12 @@ def test_bad_keyword_values_are_clear_errors():
         gym.make("Ollie-v0", landing_bonus=float("nan"))
     with pytest.raises(KeyError, match="nope"):
         gym.make("Ollie-v0", params={"nope": 1.0})
+    with pytest.raises(ValueError, match="pd_range"):
+        gym.make("Ollie-v0", pd_range="wide")
+    with pytest.raises(ValueError, match="pd_range keys"):
+        gym.make("Ollie-v0", pd_range={"knee": 1.0})
+    with pytest.raises(ValueError, match="positive"):
+        gym.make("Ollie-v0", pd_range={"leg": 0.0})
 
 
 def test_record_video_wrapper_writes_an_mp4(tmp_path):

@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from ollie_env.reference import ReferenceMotion
-from training.riders_references import file_name, main, next_solve, parse_masses, reference_mass
+from training.riders_references import (
+    file_name,
+    main,
+    next_solve,
+    parse_masses,
+    reference_mass,
+    stepping_stones,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SETS = (ROOT / "training/references/so_riders", ROOT / "training/references/so_riders_heldout")
@@ -38,6 +45,25 @@ def test_each_solve_starts_from_the_nearest_solved_mass():
         order.append((mass, start.name))
         solved[mass] = Path(f"{mass:g}.npz")
     assert order == [(75, "seed.npz"), (60, "seed.npz"), (55, "60.npz"), (95, "75.npz")]
+
+
+def test_stepping_stones_keep_every_warm_start_within_the_max_step():
+    assert stepping_stones(60, 55, 2.5) == [57.5]
+    assert stepping_stones(60, 55, None) == []
+    assert stepping_stones(60, 55, 5) == []
+    stones = stepping_stones(73, 95, 4)
+    steps = np.diff([73, *stones, 95])
+    assert len(stones) == 5 and np.all(steps > 0) and np.all(steps <= 4)
+    np.testing.assert_allclose(steps, steps[0], atol=1e-5)
+
+
+def test_a_mass_is_never_its_own_start(tmp_path):
+    seed = ROOT / "ollie_env/references/so.npz"
+    with pytest.raises(SystemExit, match="every start is a mass to solve"):
+        main(["--masses", "73", "--out", str(tmp_path / "out"), "--seed-reference", str(seed)])
+    with pytest.raises(SystemExit, match="--max-step"):
+        main(["--masses", "60", "--out", str(tmp_path / "out"), "--max-step", "0"])
+    assert not (tmp_path / "out").exists()
 
 
 def test_missing_seed_is_a_clear_error(tmp_path):

@@ -54,6 +54,15 @@ RO-no-feedforward:
 SO-no-feedforward-decay:    # PD targets only; larger rollouts, the learning rate falling to 0
   env: {feedforward: false}
   ppo: {learning_rate: {linear: [3.0e-4, 0.0]}, n_steps: 1024, batch_size: 512}
+SO-no-feedforward-reach:    # PD targets only, +-1 spanning the effort bounds (pd_range: effort)
+  env: {feedforward: false, pd_range: effort}
+  policy: {log_std_init: -2.5}
+SO-no-feedforward-reach-bonus:  # the same, with the landing bonus
+  env: {feedforward: false, pd_range: effort, landing_bonus: 10.0}
+  policy: {log_std_init: -2.5}
+RO-no-feedforward-reach:
+  env: {feedforward: false, pd_range: effort}
+  policy: {log_std_init: -2.5}
 SO-no-feedforward-bonus:    # PD targets only, with the landing bonus (0 % to 700k steps)
   env: {feedforward: false, landing_bonus: 10.0}
 

@@ -15,7 +15,11 @@ for many riders needs. Independent cold solves land in different local optima
 Every solve is the CLI's ``python -m trajopt solve SO --set rider_mass=M
 --warm-start NEIGHBOUR``, so each file's ``meta.command`` says how it was
 made. Masses are in kg. Each solve starts from the solved mass nearest to it:
-the seed reference, a file of ``--family``, or one this run has written.
+the seed reference, a file of ``--family``, or one this run has written (a
+mass being solved is never its own start, so a family member can be
+re-solved in place). With ``--max-step`` a longer jump goes through evenly
+spaced stepping stones, solved into ``OUT/stepping_stones/`` (outside the
+set: a folder of references is read without its subfolders).
 """
 
 from __future__ import annotations
@@ -72,6 +76,34 @@ def next_solve(todo: list[float], solved: dict[float, Path]) -> tuple[float, Pat
     return mass, solved[start]
 
 
+def stepping_stones(start: float, target: float, max_step: float | None) -> list[float]:
+    """Masses strictly between ``start`` and ``target``, evenly spaced so that no
+    step exceeds ``max_step`` [kg]; none without a ``max_step``."""
+    if max_step is None:
+        return []
+    count = int(np.ceil(abs(target - start) / max_step - 1e-9))
+    return [round(start + (target - start) * i / count, 6) for i in range(1, count)]
+
+
+def solve_rider(mass: float, start: Path, out: Path) -> bool:
+    """``python -m trajopt solve SO`` for a rider of ``mass`` kg, warm-started from ``start``."""
+    command = [
+        sys.executable,
+        "-m",
+        "trajopt",
+        "solve",
+        "SO",
+        "--set",
+        f"rider_mass={mass:g}",
+        "--warm-start",
+        str(start),
+        "--out",
+        str(out),
+        "--quiet",
+    ]
+    return subprocess.run(command).returncode == 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m training.riders_references", description=__doc__.split("\n\n")[0]
@@ -84,7 +116,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--family", type=Path, default=None, help="a folder of solved riders to start from too"
     )
+    parser.add_argument(
+        "--max-step",
+        type=float,
+        default=None,
+        help="solve stepping stones so that no warm start is further than this, kg",
+    )
     args = parser.parse_args(argv)
+    if args.max_step is not None and not args.max_step > 0:
+        raise SystemExit(f"error: --max-step must be positive, got {args.max_step:g}")
 
     todo = parse_masses(args.masses)
     if not args.seed_reference.is_file():
@@ -95,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
         if not family:
             raise SystemExit(f"error: no references in {args.family}")
         solved.update({reference_mass(p): p for p in family})
+    solved = {m: p for m, p in solved.items() if m not in todo}
+    if not solved:
+        raise SystemExit("error: every start is a mass to solve; give another --seed-reference")
     args.out.mkdir(parents=True, exist_ok=True)
 
     failed: list[float] = []
@@ -103,22 +146,16 @@ def main(argv: list[str] | None = None) -> int:
         mass, start = next_solve(todo, solved)
         todo.remove(mass)
         out = args.out / file_name(mass)
-        command = [
-            sys.executable,
-            "-m",
-            "trajopt",
-            "solve",
-            "SO",
-            "--set",
-            f"rider_mass={mass:g}",
-            "--warm-start",
-            str(start),
-            "--out",
-            str(out),
-            "--quiet",
-        ]
+        start_mass = reference_mass(start)
+        for stone in stepping_stones(start_mass, mass, args.max_step):
+            stone_out = args.out / "stepping_stones" / file_name(stone)
+            stone_out.parent.mkdir(exist_ok=True)
+            print(f"  stepping stone {stone:g} kg, warm-started from {start}", flush=True)
+            if not solve_rider(stone, start, stone_out):
+                break
+            start = stone_out
         print(f"[{total - len(todo)}/{total}] {mass:g} kg, warm-started from {start}", flush=True)
-        if subprocess.run(command).returncode == 0:
+        if solve_rider(mass, start, out):
             solved[mass] = out
         else:
             print(f"  {mass:g} kg did not solve", flush=True)
