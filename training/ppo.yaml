@@ -57,11 +57,11 @@ SO-no-feedforward-decay:    # PD targets only; larger rollouts, the learning rat
 SO-no-feedforward-reach:    # PD targets only, +-1 spanning the effort bounds (pd_range: effort)
   env: {feedforward: false, pd_range: effort}
   policy: {log_std_init: -2.5}
-SO-no-feedforward-reach-bonus:  # the same, with the landing bonus
+SO-no-feedforward-reach-bonus:  # the same, with the landing bonus (the shipped so_noff)
   env: {feedforward: false, pd_range: effort, landing_bonus: 10.0}
   policy: {log_std_init: -2.5}
-RO-no-feedforward-reach:
-  env: {feedforward: false, pd_range: effort}
+RO-no-feedforward-reach-bonus:
+  env: {feedforward: false, pd_range: effort, landing_bonus: 10.0}
   policy: {log_std_init: -2.5}
 SO-no-feedforward-bonus:    # PD targets only, with the landing bonus (0 % to 700k steps)
   env: {feedforward: false, landing_bonus: 10.0}
