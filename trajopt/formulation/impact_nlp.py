@@ -54,13 +54,15 @@ def impulse_unit(prob: OllieProblem) -> float:
 
 
 def add_impact(
-    prob: OllieProblem, q_k, dq_k, dq_next, ground_gap_k, above_k, dt_k
+    prob: OllieProblem, q_k, dq_k, dq_next, ground_gap_k, above_k, dt_k, feet_load_before=None
 ) -> tuple[ca.MX, ca.MX | None]:
     """Add the tail strike's impact map at the pop node.
 
     ``dq_next``: the next node's velocity; ``ground_gap_k`` (3, 1): gaps of the
     back wheel, front wheel and tail at the pop node [m]; ``above_k`` (2, 1):
-    the feet's height above the deck [m]; ``dt_k``: the pop node's step [s].
+    the feet's height above the deck [m]; ``dt_k``: the pop node's step [s];
+    ``feet_load_before`` (2, 1): the feet's normal forces over the step into
+    the strike [BW] (used with ``impact_foot_preload``).
     Returns the velocity node k's smooth step starts from and, where the map
     sets it, node k's acceleration [g] (None: the velocity step from there).
 
@@ -81,7 +83,9 @@ def add_impact(
     v_tail_before = ca.mtimes(jn[TAIL_ROW, :], before)
     prob.constraints.add("tail_approaches", v_tail_before, -np.inf, 0.0)
     if s.impact == "system":
-        after, normal, tangential = _system(prob, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k)
+        after, normal, tangential = _system(
+            prob, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k, feet_load_before
+        )
     elif s.impact == "board":
         after, normal = _board_only(prob, dq_k, jn)
         tangential = ca.MX.zeros(2, 1)
@@ -97,7 +101,7 @@ def add_impact(
     return (dq_k, acc_k) if acc_k is not None else (after, None)
 
 
-def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
+def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k, load_before):
     """Whole-system impact: momentum balance, restitution, modes by complementarity."""
     p, s, V, C = prob.params, prob.settings, prob.variables, prob.constraints
     v_hi = s.velocity_bounds()
@@ -138,6 +142,13 @@ def _system(prob: OllieProblem, q_k, dq_k, jn, jt, ground_gap_k, above_k, dt_k):
             p.foot_friction, normal[feet], fric_pos, fric_neg, slip_pos, slip_neg
         ),
     ]
+    if s.impact_foot_preload is not None:
+        # a foot takes an impulse only if it pressed with the preload before:
+        # short >= preload - load, and impulse * short = 0
+        short = V.add("impact_preload_short", 2, 1, 0.0, IMPULSE_MAX)
+        preload = s.impact_foot_preload / p.body_weight
+        C.at_least("impact_preload", short - (preload - load_before))
+        products.append(normal[feet] * short)
     prob.products["impact"] = ca.vertcat(*products)
     return after, normal * unit, tangential * unit
 

@@ -214,7 +214,14 @@ def transcribe(
     dq_eom = dq
     if k is not None:
         start, acc_k = add_impact(
-            prob, q[:, k], dq[:, k], dq[:, k + 1], gap[:3, k], above[:, k], dt[0, k]
+            prob,
+            q[:, k],
+            dq[:, k],
+            dq[:, k + 1],
+            gap[:3, k],
+            above[:, k],
+            dt[0, k],
+            normal[:, k - 1],
         )
         dq_eom = ca.horzcat(dq[:, :k], start, dq[:, k + 1 :])
     eom = fn.eom.map(N)

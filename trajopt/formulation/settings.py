@@ -87,6 +87,10 @@ class ProblemSettings:
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
+    #: least load [N] a foot must carry over the step into the tail strike to
+    #: take part in its impact (None: any foot closed at the strike does); a
+    #: foot resting on the deck with less must leave it on its own
+    impact_foot_preload: float | None = None
     #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
@@ -145,6 +149,10 @@ class ProblemSettings:
             )
         if self.loaded_slip_max is not None and not self.loaded_slip_max > 0:
             raise ValueError(f"loaded_slip_max must be positive [m/s], got {self.loaded_slip_max}")
+        if self.impact_foot_preload is not None and not self.impact_foot_preload > 0:
+            raise ValueError(
+                f"impact_foot_preload must be positive [N], got {self.impact_foot_preload}"
+            )
         if not self.step_factor_min <= self.step_factor_max:
             raise ValueError("step_factor_min must not exceed step_factor_max")
         for name in (

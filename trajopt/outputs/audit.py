@@ -27,6 +27,8 @@ TOLERANCES = {
     "impact_restitution": 1e-5,  # m/s
     "impact_energy": 1e-6,  # J gained (a physical impact loses energy)
     "impact_rules": 1e-5,  # N s, m/s: pushing impulses, closed contacts, friction
+    #: N s: a foot's impulse times the fraction of impact_foot_preload it lacked
+    "impact_preload": 1e-5,
     "penetration": 1e-5,  # m (a compliant wheel's depth is its spring's, not penetration)
     "wheel_law": 1e-5,  # BW: compliant wheels' forces against their spring law
     "negative_force": 1e-5,  # BW
@@ -88,7 +90,13 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     velocity = step_velocity(settings.get("position_rule", "euler"), dq_step[:-1], dq[1:])
     pos_err = np.abs(q[1:] - q[:-1] - dt[:, None] * velocity).max()
     vel_step = dq[1:] - dq_step[:-1] - dt[:, None] * ddq[:-1]
-    impact = {"impact": 0.0, "impact_restitution": 0.0, "impact_energy": 0.0, "impact_rules": 0.0}
+    impact = {
+        "impact": 0.0,
+        "impact_restitution": 0.0,
+        "impact_energy": 0.0,
+        "impact_rules": 0.0,
+        "impact_preload": 0.0,
+    }
     for i, k in enumerate(impacts):
         if not has_arrays or kind == "paper":  # the map after the step (older files too)
             before = dq[k] + dt[k] * ddq[k]
@@ -172,6 +180,18 @@ def _impact_errors(p: SkaterParams, ref: ReferenceMotion, i: int, k: int, kind: 
         np.abs(before - ref["dq"][k]).max(),
     )
     errors["impact"] = max(errors["impact"], float(body))
+    preload = ref.meta.get("settings", {}).get("impact_foot_preload")
+    if preload is not None and k > 0:
+        # a foot's impulse needs the preload over the step into the strike [N s]
+        load = np.array(
+            [
+                ref["contact_force"][k - 1, names.index(c)]
+                @ ref["contact_normal"][k - 1, names.index(c)]
+                for c in IMPACT_CONTACTS[3:]
+            ]
+        )
+        shortfall = np.maximum(preload - load, 0.0) / preload
+        errors["impact_preload"] = float(np.max(np.abs(normal[3:]) * shortfall))
     return errors
 
 
