@@ -5,6 +5,8 @@ env:
   early_termination: true
   init_noise: 0.75
   obs_noise: 0.0
+  pd_range: effort
+  landing_bonus: 10.0
 eval_env:
   reference_state_init: false
 ppo:
@@ -22,7 +24,7 @@ policy:
   net_arch:
   - 128
   - 128
-  log_std_init: -1.5
+  log_std_init: -2.5
 run:
   n_envs: 2
   timesteps: 1000000
@@ -32,4 +34,4 @@ run:
   norm_reward: true
   seed: 0
 manoeuvre: RO
-variant: no-feedforward
+variant: no-feedforward-reach-bonus
