@@ -19,23 +19,18 @@ from .env_spec import (
     DEFAULT_REWARD_SCALES,
     DEFAULT_REWARD_WEIGHTS,
     ENV_SIM_CONFIG,
-    FALL_PELVIS_DROP,
-    FALL_TORSO_TILT,
-    FLIP_ANGLE,
     LOOKAHEAD,
     LOST_BOARD_MARGIN,
     OBS_SIZE,
-    OFF_BOARD_GAP,
     PD_RANGE_HINGE,
     PD_RANGE_LEG,
     RESET_OPTIONS,
     REWARD_TERMS,
-    Reading,
+    check_arguments,
     load_reference,
     longest_run,
     merge_weights,
     observation_bounds,
-    wrap_angle,
 )
 from .env_tracking import TrackingTerms
 from .ground import Ground
@@ -43,7 +38,6 @@ from .metrics import peak_wheel_height
 from .model import JOINT_DOFS, NU, SkaterParams
 from .reference import ReferenceError, ReferenceMotion
 from .sim import OllieSim, SimConfig
-from .success import ollie_outcome
 
 __all__ = [
     "CONTACT_NAMES",
@@ -212,16 +206,14 @@ class OllieEnv(TrackingTerms, gym.Env):
         pd_range: str | Mapping[str, float] | None = None,
     ):
         self.reference = load_reference(manoeuvre, reference)
-        if action_mode not in ("pd", "effort"):
-            raise ValueError(f"action_mode must be 'pd' or 'effort', got {action_mode!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        checked = (("obs_noise", obs_noise), ("init_noise", init_noise))
-        for name, value in (*checked, ("landing_bonus", landing_bonus)):
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+        check_arguments(
+            action_mode,
+            render_mode,
+            self.metadata["render_modes"],
+            obs_noise=obs_noise,
+            init_noise=init_noise,
+            landing_bonus=landing_bonus,
+        )
         self.init_noise = float(init_noise)
         self.landing_bonus = float(landing_bonus)
         self.action_mode = action_mode
@@ -320,16 +312,6 @@ class OllieEnv(TrackingTerms, gym.Env):
             phase, q1, board1, q3, board3 = parts
             self._node_features.append((phase + q1, board1, q3, board3))
 
-    def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
-        """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
-        return np.all(self._off_deck(feet_deck[..., 0], feet_deck[..., 1]), axis=-1)
-
-    def _off_deck(self, along, normal):
-        """A foot (or an array of them) off the deck: over OFF_BOARD_GAP above it or past
-        its ends; ``along``/``normal`` are the foot point in the deck frame [m]."""
-        return (normal > OFF_BOARD_GAP) | (abs(along) > self.params.deck_length / 2)
-
-    # ------------------------------------------------------------- gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -479,28 +461,3 @@ class OllieEnv(TrackingTerms, gym.Env):
                 feedforward, self._kp, q_ref, action, self._pd_reach, s.q, self._kd, dq_ref, s.dq
             )
         ]
-
-    def _termination_reason(self, state: Reading) -> str | None:
-        px, py = state.rows[ft.PELVIS][:2]
-        if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
-            return "pelvis too low"
-        if abs(wrap_angle(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
-            return "torso tilted past limit"
-        if abs(wrap_angle(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
-            return "board flipped"
-        (back_along, back_normal), (front_along, front_normal) = state.feet
-        off = self._off_deck(back_along, back_normal) and self._off_deck(front_along, front_normal)
-        self._off_board_steps = self._off_board_steps + 1 if off else 0
-        if self._off_board_steps > self.max_off_board:
-            return "lost the board"
-        return None
-
-    def _outcome(self, fell: bool):
-        s = self._state
-        return ollie_outcome(
-            np.array(self._wheel_gaps),
-            np.array([normal for _, normal in s.feet]),
-            s.rows[ft.TORSO][2],
-            self.reference_peak,
-            fell=fell,
-        )

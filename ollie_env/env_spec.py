@@ -117,6 +117,19 @@ def load_reference(
     return ReferenceMotion.load(shipped_reference_path(manoeuvre))
 
 
+def check_arguments(
+    action_mode: str, render_mode: str | None, render_modes: list[str], **numbers: float
+) -> None:
+    """Refuse an unknown action or render mode, and a negative or non-finite number."""
+    if action_mode not in ("pd", "effort"):
+        raise ValueError(f"action_mode must be 'pd' or 'effort', got {action_mode!r}")
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode must be one of {render_modes}, got {render_mode!r}")
+    for name, value in numbers.items():
+        if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+
+
 def merge_weights(what: str, defaults: dict[str, float], overrides: Mapping[str, float] | None):
     merged = dict(defaults)
     for key, value in dict(overrides or {}).items():

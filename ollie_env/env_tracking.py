@@ -13,12 +13,24 @@ import operator
 import numpy as np
 
 from . import features as ft
-from .env_spec import CONTACT_NAMES, CONTACT_TOL, OBS_SIZE, REWARD_TERMS, Reading
+from .env_spec import (
+    CONTACT_NAMES,
+    CONTACT_TOL,
+    FALL_PELVIS_DROP,
+    FALL_TORSO_TILT,
+    FLIP_ANGLE,
+    OBS_SIZE,
+    OFF_BOARD_GAP,
+    REWARD_TERMS,
+    Reading,
+    wrap_angle,
+)
 from .sim_build import DECK_RADIUS
+from .success import ollie_outcome
 
 
 class TrackingTerms:
-    """Features, reward terms and observation of :class:`~ollie_env.env.OllieEnv`."""
+    """Features, reward terms, observation and episode end of :class:`~ollie_env.env.OllieEnv`."""
 
     def _tracking_features(
         self,
@@ -127,3 +139,39 @@ class TrackingTerms:
 
     def _safe_observation(self) -> np.ndarray:
         return np.zeros(self.observation_space.shape, np.float32)
+
+    def _off_board(self, feet_deck: np.ndarray) -> np.ndarray:
+        """Both feet off the deck, per node (feet_deck (..., 2, 2))."""
+        return np.all(self._off_deck(feet_deck[..., 0], feet_deck[..., 1]), axis=-1)
+
+    def _off_deck(self, along, normal):
+        """A foot (or an array of them) off the deck: over OFF_BOARD_GAP above it or past
+        its ends; ``along``/``normal`` are the foot point in the deck frame [m]."""
+        return (normal > OFF_BOARD_GAP) | (abs(along) > self.params.deck_length / 2)
+
+    # ------------------------------------------------------------- gym API
+
+    def _termination_reason(self, state: Reading) -> str | None:
+        px, py = state.rows[ft.PELVIS][:2]
+        if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
+            return "pelvis too low"
+        if abs(wrap_angle(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
+            return "torso tilted past limit"
+        if abs(wrap_angle(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
+            return "board flipped"
+        (back_along, back_normal), (front_along, front_normal) = state.feet
+        off = self._off_deck(back_along, back_normal) and self._off_deck(front_along, front_normal)
+        self._off_board_steps = self._off_board_steps + 1 if off else 0
+        if self._off_board_steps > self.max_off_board:
+            return "lost the board"
+        return None
+
+    def _outcome(self, fell: bool):
+        s = self._state
+        return ollie_outcome(
+            np.array(self._wheel_gaps),
+            np.array([normal for _, normal in s.feet]),
+            s.rows[ft.TORSO][2],
+            self.reference_peak,
+            fell=fell,
+        )
