@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from ollie_env.metrics import peak_grf_bw  # noqa: E402
+from ollie_env.sim import SimConfig  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import (  # noqa: E402
     BOARD_RMS_TARGET,
@@ -58,9 +59,10 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None]) -> dict:
-    """Solve one (variant, seed) and measure its reference."""
-    manoeuvre, label, overrides, seed = job
+def run_one(job: tuple[str, str, dict[str, str], int | None, float]) -> dict:
+    """Solve one (variant, seed) and measure its reference (``SimConfig(contact_reach)``)."""
+    manoeuvre, label, overrides, seed, reach = job
+    config = SimConfig(contact_reach=reach)
     params, settings = build_settings(manoeuvre, overrides)
     start = time.perf_counter()
     result = solve_cold(params, settings, seed=seed, printer=None)
@@ -69,8 +71,8 @@ def run_one(job: tuple[str, str, dict[str, str], int | None]) -> dict:
     row["solved"] = bool(ref.meta["solver"]["solved"])
     if not row["solved"]:
         return row
-    tracking = check_reference(ref)[1]
-    one_step = one_step_summary(ref)
+    tracking = check_reference(ref, config=config)[1]
+    one_step = one_step_summary(ref, config)
     grf = peak_grf_bw(ref)
     row.update(
         contact_sequence=result.contact_sequence,
@@ -133,9 +135,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--variant", action="append", required=True, help="LABEL=KEY=VALUE,...")
     parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
+    parser.add_argument(
+        "--contact-reach",
+        type=float,
+        default=0.0,
+        help="the simulator's SimConfig.contact_reach for the measurements, m",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 0 or args.jobs < 1:
         raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
+    if not args.contact_reach >= 0:
+        raise SystemExit(f"error: --contact-reach must be >= 0 m, got {args.contact_reach}")
     if args.out.suffix != ".md":
         raise SystemExit(f"error: --out must end in .md, got {args.out}")
     variants = [parse_variant(v) for v in args.variant]
@@ -145,7 +155,11 @@ def main(argv: list[str] | None = None) -> int:
         except (KeyError, TypeError, ValueError) as exc:
             raise SystemExit(f"error: --variant {label!r}: {exc}") from None
     seeds = [None, *range(args.seeds)]
-    jobs = [(args.manoeuvre, label, o, seed) for label, o in variants for seed in seeds]
+    jobs = [
+        (args.manoeuvre, label, o, seed, args.contact_reach)
+        for label, o in variants
+        for seed in seeds
+    ]
     rows = []
     pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     try:

@@ -66,15 +66,20 @@ class SimConfig:
     #: Chipmunk's bounding-box tree. With this scene's seven moving shapes a
     #: hash of 2 m cells finds the same pairs about 10 % faster per step.
     spatial_hash_cell: float = 0.0
+    #: how far the wheel, foot and deck-end collision shapes reach beyond the
+    #: model's contact points [m]. Chipmunk makes a contact only where shapes
+    #: overlap, so at 0 a contact at exactly zero model gap is open for the
+    #: first substep; at ``sim_build.COLLISION_SLOP`` it touches, as the
+    #: optimiser's closed contact does (docs/physical_fidelity.md)
+    contact_reach: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("control_dt", "substeps", "iterations"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"SimConfig.{name} must be positive, got {getattr(self, name)!r}")
-        if not self.spatial_hash_cell >= 0:
-            raise ValueError(
-                f"SimConfig.spatial_hash_cell must be >= 0 [m], got {self.spatial_hash_cell!r}"
-            )
+        for name in ("spatial_hash_cell", "contact_reach"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"SimConfig.{name} must be >= 0 [m], got {getattr(self, name)!r}")
 
     @property
     def physics_dt(self) -> float:

@@ -7,9 +7,14 @@ collision geometry's constants are here (see the contacts in
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import pymunk
 
 from .model import BODY_NAMES, SkaterParams
+
+if TYPE_CHECKING:
+    from .sim import SimConfig
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
@@ -27,6 +32,7 @@ class SimBuilder:
     """The construction of :class:`~ollie_env.sim.OllieSim`'s pymunk objects."""
 
     params: SkaterParams
+    config: SimConfig
 
     def _build_ground(self) -> None:
         before, after = self.ground.levels()
@@ -54,11 +60,12 @@ class SimBuilder:
             self._bodies.append(body)
         board = self.bodies["board"]
         half = p.deck_length / 2
+        reach = self.config.contact_reach  # beyond each contact point, m
         # the deck meets the ground only at its ends, as in the model: small
         # circles resting on the tail and nose points (elastic, frictionless)
         self.deck_ends = []
         for x in (-half, half):
-            end = pymunk.Circle(board, DECK_RADIUS, (x, DECK_RADIUS))
+            end = pymunk.Circle(board, DECK_RADIUS + reach, (x, DECK_RADIUS))
             end.elasticity, end.friction = p.tail_restitution, 1.0
             end.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
             end.collision_type = _DECK_TYPE
@@ -77,7 +84,9 @@ class SimBuilder:
         #: each wheel's ground-contact point in the board's frame [m]
         self.wheel_points = [(x, -p.ground_clearance) for x in (-p.wheelbase / 2, p.wheelbase / 2)]
         for x, _ in self.wheel_points:
-            wheel = pymunk.Circle(board, WHEEL_RADIUS, (x, -p.ground_clearance + WHEEL_RADIUS))
+            wheel = pymunk.Circle(
+                board, WHEEL_RADIUS + reach, (x, -p.ground_clearance + WHEEL_RADIUS)
+            )
             wheel.elasticity, wheel.friction = 0.0, 0.0
             # compliant wheels meet the ground through the simulator's spring
             # law (OllieSim._push_wheels), not through a collision
@@ -88,7 +97,9 @@ class SimBuilder:
         self.feet = []
         for name in ("back_lower_leg", "front_lower_leg"):
             # centred on the foot point (the far end of the lower leg)
-            foot = pymunk.Circle(self.bodies[name], FOOT_RADIUS, (p.lower_leg_length / 2, 0.0))
+            foot = pymunk.Circle(
+                self.bodies[name], FOOT_RADIUS + reach, (p.lower_leg_length / 2, 0.0)
+            )
             foot.elasticity, foot.friction = 0.0, p.foot_friction
             foot.filter = pymunk.ShapeFilter(categories=_FOOT, mask=_GRIP)
             self.feet.append(foot)

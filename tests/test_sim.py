@@ -232,3 +232,36 @@ def test_state_rows_match_the_body_properties(so):
     assert sim.state_rows() == rows.tolist()
     sim._batch = None  # one C call per body, the last resort
     assert sim.state_rows() == rows.tolist()
+
+
+@pytest.mark.parametrize("manoeuvre", ["SO", "OD"])
+def test_contact_reach_of_the_slop_makes_every_zero_gap_contact_touch(manoeuvre):
+    """A reference's closed contacts (zero gap: wheels on the ground, feet on the
+    deck) are open for Chipmunk unless the shapes reach the slop past them."""
+    from ollie_env.sim_build import COLLISION_SLOP
+
+    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+    params = SkaterParams.from_dict(ref.meta["params"])
+    names = [str(n) for n in ref["contact_names"]]
+    contacts = ("back_wheel", "front_wheel", "back_foot", "front_foot")
+
+    def touching_share(reach: float) -> float:
+        sim = OllieSim(
+            params, Ground.from_settings(ref.meta["settings"]), SimConfig(contact_reach=reach)
+        )
+        hits = total = 0
+        for k in range(ref.nodes):
+            sim.restart()
+            sim.set_state_from_reference(ref, k)
+            touching = sim.touching()
+            for name in contacts:
+                if abs(ref["contact_gap"][k, names.index(name)]) < 1e-9:
+                    total += 1
+                    hits += touching[name]
+        assert total > 50
+        return hits / total
+
+    assert touching_share(COLLISION_SLOP) == 1.0
+    assert touching_share(0.0) < 0.6  # today's default: many closed contacts open
+    with pytest.raises(ValueError, match="contact_reach"):
+        SimConfig(contact_reach=-1e-4)

@@ -95,6 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
         "(the per-node velocity defect)",
     )
     check.add_argument(
+        "--contact-reach",
+        type=float,
+        default=0.0,
+        help="how far the simulator's contact shapes reach beyond the model's contact "
+        "points, m (SimConfig.contact_reach; 1e-4 makes a zero gap a touching contact)",
+    )
+    check.add_argument(
         "--video",
         type=Path,
         help="GIF of the tracking replay beside the reference (one reference), "
@@ -279,6 +286,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     from ollie_env.replay import TrackingGains, replay
+    from ollie_env.sim import SimConfig
     from trajopt.outputs.check import (
         ONE_STEP_MAX,
         ONE_STEP_P90,
@@ -290,23 +298,24 @@ def cmd_check(args: argparse.Namespace) -> int:
     )
 
     gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd, args.pd_rate)
+    config = SimConfig(contact_reach=args.contact_reach)
     if args.video is not None and args.video.suffix.lower() not in ("", ".gif"):
         raise ValueError(f"--video must be a .gif file or a folder, got {args.video}")
     failed = False
     for path in args.references:
         ref = ReferenceMotion.load(path)
-        rows = check_reference(ref, gains)
+        rows = check_reference(ref, gains, config)
         print(format_rows(str(path), rows))
         failed = failed or not rows[-1].meets_targets
         if args.one_step:
-            summary = one_step_summary(ref)
+            summary = one_step_summary(ref, config)
             print(format_one_step(summary))
             failed = failed or not summary.meets_targets
         if args.video is not None:
             target = args.video
             if len(args.references) > 1 or args.video.suffix == "":
                 target = args.video / f"{Path(path).stem}_tracking.gif"
-            write_replay_gif(ref, replay(ref, gains), target, f"{ref.manoeuvre} tracking")
+            write_replay_gif(ref, replay(ref, gains, config), target, f"{ref.manoeuvre} tracking")
             print(f"wrote {target}")
     print(
         "targets (tracking): board RMS <= 3 cm, every contact event within 2 nodes, ollie succeeded"

@@ -22,6 +22,7 @@ from ollie_env.replay import (
     replay,
     replay_touching,
 )
+from ollie_env.sim import SimConfig
 from ollie_env.success import ollie_outcome
 
 BOARD_RMS_TARGET = 0.03  # m
@@ -65,9 +66,9 @@ class OneStepSummary:
         return self.p90 <= ONE_STEP_P90 and float(self.away.max()) <= ONE_STEP_MAX and strike_ok
 
 
-def one_step_summary(ref: ReferenceMotion) -> OneStepSummary:
+def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> OneStepSummary:
     strike = int(ref["impact_nodes"][0]) if ref["impact_nodes"].size else None
-    return OneStepSummary(one_step_defects(ref), strike)
+    return OneStepSummary(one_step_defects(ref, config), strike)
 
 
 def format_one_step(summary: OneStepSummary) -> str:
@@ -125,10 +126,13 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
     )
 
 
-def check_reference(ref: ReferenceMotion, gains: TrackingGains | None = None) -> list[CheckRow]:
+def check_reference(
+    ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
+) -> list[CheckRow]:
+    """The open-loop and tracking replays of ``ref`` (``config``: the check's ``SimConfig()``)."""
     return [
-        evaluate(ref, replay(ref, None), "open loop"),
-        evaluate(ref, replay(ref, gains or PHYSICS_RATE_GAINS), "tracking"),
+        evaluate(ref, replay(ref, None, config), "open loop"),
+        evaluate(ref, replay(ref, gains or PHYSICS_RATE_GAINS, config), "tracking"),
     ]
 
 
