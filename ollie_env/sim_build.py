@@ -7,14 +7,9 @@ collision geometry's constants are here (see the contacts in
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import pymunk
 
 from .model import BODY_NAMES, SkaterParams
-
-if TYPE_CHECKING:
-    from .sim import SimConfig
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
 FOOT_RADIUS = 0.01  # m
@@ -31,8 +26,7 @@ _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
 class SimBuilder:
     """The construction of :class:`~ollie_env.sim.OllieSim`'s pymunk objects."""
 
-    params: SkaterParams
-    config: SimConfig
+    params: SkaterParams  # and ``config``, the simulator's SimConfig
 
     def _build_ground(self) -> None:
         before, after = self.ground.levels()
