@@ -32,6 +32,6 @@ run:
   eval_episodes: 100
   checkpoint_freq: 100000
   norm_reward: true
-  seed: 0
+  seed: 2
 manoeuvre: SO
 variant: no-feedforward-reach-bonus
