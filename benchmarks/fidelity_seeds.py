@@ -59,10 +59,9 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None, float]) -> dict:
-    """Solve one (variant, seed) and measure its reference (``SimConfig(contact_reach)``)."""
-    manoeuvre, label, overrides, seed, reach = job
-    config = SimConfig(contact_reach=reach)
+def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict:
+    """Solve one (variant, seed) and measure its reference in the simulator ``config``."""
+    manoeuvre, label, overrides, seed, config = job
     params, settings = build_settings(manoeuvre, overrides)
     start = time.perf_counter()
     result = solve_cold(params, settings, seed=seed, printer=None)
@@ -144,8 +143,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 0 or args.jobs < 1:
         raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
-    if not args.contact_reach >= 0:
-        raise SystemExit(f"error: --contact-reach must be >= 0 m, got {args.contact_reach}")
+    try:
+        config = SimConfig(contact_reach=args.contact_reach)
+    except ValueError as exc:
+        raise SystemExit(f"error: --contact-reach: {exc}") from None
     if args.out.suffix != ".md":
         raise SystemExit(f"error: --out must end in .md, got {args.out}")
     variants = [parse_variant(v) for v in args.variant]
@@ -155,11 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         except (KeyError, TypeError, ValueError) as exc:
             raise SystemExit(f"error: --variant {label!r}: {exc}") from None
     seeds = [None, *range(args.seeds)]
-    jobs = [
-        (args.manoeuvre, label, o, seed, args.contact_reach)
-        for label, o in variants
-        for seed in seeds
-    ]
+    jobs = [(args.manoeuvre, label, o, seed, config) for label, o in variants for seed in seeds]
     rows = []
     pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     try:

@@ -73,7 +73,7 @@ def pd_reach(
     ``default``), or ``"effort"``: ``effort_high / kp`` per actuator, so that at
     zero tracking error the action alone spans each actuator's effort bounds.
     Without feedforward that is the reach a PD-only policy needs to hold the
-    rider's weight and push the ollie at all (see ``docs/policies.md``).
+    rider's weight and push the ollie at all (see ``docs/training.md``).
     """
     if pd_range is None:
         hinge, leg = default

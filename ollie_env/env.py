@@ -312,6 +312,7 @@ class OllieEnv(TrackingTerms, gym.Env):
             phase, q1, board1, q3, board3 = parts
             self._node_features.append((phase + q1, board1, q3, board3))
 
+    # ------------------------------------------------------------- gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:

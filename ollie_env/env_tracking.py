@@ -149,8 +149,6 @@ class TrackingTerms:
         its ends; ``along``/``normal`` are the foot point in the deck frame [m]."""
         return (normal > OFF_BOARD_GAP) | (abs(along) > self.params.deck_length / 2)
 
-    # ------------------------------------------------------------- gym API
-
     def _termination_reason(self, state: Reading) -> str | None:
         px, py = state.rows[ft.PELVIS][:2]
         if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
