@@ -126,7 +126,8 @@ def numeric_kinematics(p: SkaterParams) -> ca.Function:
     """Compiled map ``(q, dq, ddq) -> body and point kinematics`` for one node.
 
     Outputs: ``pos`` (2, B), ``ang`` (1, B), ``vel`` (2, B), ``omega`` (1, B),
-    ``acc`` (2, B), ``alpha`` (1, B), ``ground`` (2, 4) ground points, ``feet``
+    ``acc`` (2, B), ``alpha`` (1, B), ``ground`` (2, 4) ground points and
+    ``ground_vel`` (2, 4) their velocities, ``feet``
     (2, 2), ``feet_deck`` (2, 2) deck-frame foot coordinates, ``feet_deck_vel``
     (2, 2) their rates, ``com`` (2, 1) rider centre of mass.
     """
@@ -158,6 +159,7 @@ def numeric_kinematics(p: SkaterParams) -> ca.Function:
             second_rate(pos),
             second_rate(ang),
             ca.horzcat(*ground_points(q, p)),
+            rate(ca.horzcat(*ground_points(q, p))),
             ca.horzcat(fb, ff),
             feet_deck,
             rate(feet_deck),
@@ -172,6 +174,7 @@ def numeric_kinematics(p: SkaterParams) -> ca.Function:
             "acc",
             "alpha",
             "ground",
+            "ground_vel",
             "feet",
             "feet_deck",
             "feet_deck_vel",

@@ -44,6 +44,18 @@ def friction_cone(mu, normal, friction_pos, friction_neg):
     return mu * normal - friction_pos - friction_neg
 
 
+def touch_or_clear(gap_next, normal, clearance, load):
+    """A foot either presses or keeps clear: the margin that must stay >= 0.
+
+    ``gap_next / clearance + normal / load - 1``: with the contact's own
+    complementarity (``gap_next * normal = 0``) a foot at node n either
+    carries at least ``load`` or is at least ``clearance`` off the deck at
+    n+1, never resting on it with no load. ``gap_next`` and ``clearance`` in
+    m, ``normal`` and ``load`` in one force unit (the NLP's BW).
+    """
+    return gap_next / clearance + normal / load - 1
+
+
 def hard_stop(extension_next, lower, upper, push_out, push_in):
     """Prismatic hard stops (paper eqs. 21-22).
 

@@ -80,9 +80,10 @@ def build_node_functions(p: SkaterParams) -> NodeFunctions:
             along,
             ca.vertcat(above_b, above_f),
             ca.jtimes(along, q, dq),
+            ca.jtimes(ca.vertcat(points[0][1], points[1][1], above_b, above_f), q, dq),
         ],
         ["q", "dq", *(["design"] if extra else [])],
-        ["x", "y", "along", "above", "slip"],
+        ["x", "y", "along", "above", "slip", "gap_rate"],
     )
     return NodeFunctions(eom, geometry)
 
@@ -190,8 +191,8 @@ def transcribe(
 
     # ---------------- contact geometry ----------------
     geo = fn.geometry.map(N)
-    gx, gy, along, above, slip = geo(q, dq, *mapped)
-    _, _, _, _, slip_after = geo(_next(q), _next(dq), *mapped)
+    gx, gy, along, above, slip, _ = geo(q, dq, *mapped)
+    _, _, _, _, slip_after, gap_rate_after = geo(_next(q), _next(dq), *mapped)
     h_before, h_after = s.ground_levels()
     if s.has_step:
         ahead = V.add("step_ahead", 4, N, 0, 10)
@@ -276,6 +277,11 @@ def transcribe(
             -np.inf,
             0.0,
         )
+    if s.foot_clearance is not None:  # no foot rests on the deck unloaded
+        margin = contacts.touch_or_clear(
+            _next(above)[:, :-1], normal[:, :-1], s.foot_clearance, s.foot_touch_load / prob.bw
+        )
+        C.at_least("foot_touch_or_clear", margin)
     # the smooth Coulomb law of the scheduled stages that smooth friction:
     # friction opposes slip, saturating at the cone; elsewhere a free row of
     # zeros (its weight is 0), so that it cannot disturb the linear algebra
@@ -314,6 +320,10 @@ def transcribe(
     contact = (s.contact_force_weight + s.wheel_force_weight) * ca.sum1(wheel**2)
     contact += s.contact_force_weight * ca.sum1(normal**2)
     prob.objective_parts["J_C"] = ca.sum2(contact * dt_node)
+    # a loaded wheel or foot that ends its step moving off or into its surface
+    # (at zero gap: under the trapezoid rule a closed contact may ring)
+    ringing = ca.vertcat(wheel, normal)[:, :-1] * gap_rate_after[:, :-1] ** 2
+    prob.objective_parts["J_S"] = s.contact_rest_weight * ca.sum2(ca.sum1(ringing) * dt)
     total_products = 0
     weighted = 0
     for name, expr in prob.products.items():

@@ -91,6 +91,17 @@ class ProblemSettings:
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
     impact_foot_preload: float | None = None
+    #: a foot that carries less than ``foot_touch_load`` [N] over a step is at
+    #: least this far [m] off the deck at its end (None: a foot may graze the
+    #: deck with no load, a contact no simulator resolves the same way)
+    foot_clearance: float | None = None
+    foot_touch_load: float = 30.0
+    #: weight of J_S, each wheel's and foot's load times its normal velocity
+    #: squared at the end of the load's step, over time [per BW (m/s)^2 s].
+    #: Under the trapezoid rule a closed contact can ring (gap 0 at every node
+    #: while its normal velocity flips sign node to node), which J_S charges for
+    contact_rest_weight: float = 0.0
+    foot_touch_load: float = 30.0
     #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
@@ -153,6 +164,10 @@ class ProblemSettings:
             raise ValueError(
                 f"impact_foot_preload must be positive [N], got {self.impact_foot_preload}"
             )
+        if self.foot_clearance is not None and not self.foot_clearance > 0:
+            raise ValueError(f"foot_clearance must be positive [m], got {self.foot_clearance}")
+        if not self.foot_touch_load > 0:
+            raise ValueError(f"foot_touch_load must be positive [N], got {self.foot_touch_load}")
         if not self.step_factor_min <= self.step_factor_max:
             raise ValueError("step_factor_min must not exceed step_factor_max")
         for name in (
@@ -163,6 +178,7 @@ class ProblemSettings:
             "contact_force_weight",
             "wheel_force_weight",
             "effort_rate_weight",
+            "contact_rest_weight",
             "height_effort_weight",
         ):
             if getattr(self, name) < 0:

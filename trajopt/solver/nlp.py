@@ -183,12 +183,12 @@ class Bounds:
 
 
 def objective_expression(prob: OllieProblem) -> ca.MX:
-    """What IPOPT minimises: the effort (``J_F + J_tau + J_C + J_R``) plus the
+    """What IPOPT minimises: the effort (``J_F + J_tau + J_C + J_R + J_S``) plus the
     complementarity penalty, or, under the height objective, minus the lower
     wheel's peak height [m] plus the effort weighted by
     ``height_effort_weight`` and the penalty."""
     parts = prob.objective_parts
-    effort = parts["J_F"] + parts["J_tau"] + parts["J_C"] + parts["J_R"]
+    effort = parts["J_F"] + parts["J_tau"] + parts["J_C"] + parts["J_R"] + parts["J_S"]
     if prob.settings.objective == "height":
         return prob.settings.height_effort_weight * effort - parts["J_H"] + parts["penalty"]
     return effort + parts["penalty"]

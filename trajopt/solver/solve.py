@@ -288,9 +288,9 @@ def _result(
     x = V.vector()  # the symbolic (MX) variables the problem's expressions use
     values = prob.with_derived(V.unpack(x0))
     parts = prob.objective_parts
-    names = ("J_F", "J_tau", "J_C", "J_R", "J_P", "J_H")
+    names = ("J_F", "J_tau", "J_C", "J_R", "J_S", "J_P", "J_H")
     parts_fun = ca.Function("parts", [x], [parts[k] for k in names])
-    jf, jt, jc, jr, jp, jh = (float(v) for v in parts_fun(x0))
+    jf, jt, jc, jr, js, jp, jh = (float(v) for v in parts_fun(x0))
     gval = np.asarray(full.function(x0, full.parameters("unscheduled"))[1]).ravel()
     lbg, ubg = run.bounds["unscheduled"].lbg, run.bounds["unscheduled"].ubg
     viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
@@ -308,7 +308,7 @@ def _result(
         if free_contacts
         else "from the sketch (unscheduled stage did not improve on it)"
     )
-    effort = jf + jt + jc + jr
+    effort = jf + jt + jc + jr + js
     total = (
         settings.height_effort_weight * effort - jh if settings.objective == "height" else effort
     )
@@ -324,6 +324,7 @@ def _result(
             "J_tau": jt,
             "J_C": jc,
             "J_R": jr,
+            "J_S": js,
             "J_P": jp,
             "J_H": jh,
             "total": total + settings.alpha * jp,
