@@ -14,6 +14,10 @@ the peak take-off and landing GRFs.
         --out benchmarks/results/fidelity_so.md
 
 A variant is ``LABEL=KEY=VALUE,KEY=VALUE`` (``LABEL=`` for the defaults).
+``--polish KEY=VALUE,...`` makes every solve two passes: the cold solve, then
+a solve warm-started from it with the polish settings on top of the
+variant's; the second pass is the one measured (``--polish
+foot_clearance=0.005``: docs/physical_fidelity.md).
 Writes a Markdown table (medians, and how many solves meet each target) and
 the rows as JSON beside it.
 """
@@ -45,7 +49,7 @@ from trajopt.outputs.check import (  # noqa: E402
     one_step_summary,
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
-from trajopt.solver.solve import solve_cold  # noqa: E402
+from trajopt.solver.solve import solve_cold, solve_warm  # noqa: E402
 
 
 def parse_variant(text: str) -> tuple[str, dict[str, str]]:
@@ -59,15 +63,21 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict:
-    """Solve one (variant, seed) and measure its reference in the simulator ``config``."""
-    manoeuvre, label, overrides, seed, config = job
+def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig, dict]) -> dict:
+    """Solve one (variant, seed), polish it if asked, and measure its reference
+    in the simulator ``config``."""
+    manoeuvre, label, overrides, seed, config, polish = job
     params, settings = build_settings(manoeuvre, overrides)
     start = time.perf_counter()
     result = solve_cold(params, settings, seed=seed, printer=None)
-    row = {"variant": label, "seed": seed, "wall_time": time.perf_counter() - start}
     ref = solution_reference(params, settings, result)
-    row["solved"] = bool(ref.meta["solver"]["solved"])
+    row = {"variant": label, "seed": seed, "solved": bool(ref.meta["solver"]["solved"])}
+    if row["solved"] and polish:
+        params, settings = build_settings(manoeuvre, {**overrides, **polish})
+        result = solve_warm(params, settings, ref, printer=None)
+        ref = solution_reference(params, settings, result)
+        row["solved"] = bool(ref.meta["solver"]["solved"])
+    row["wall_time"] = time.perf_counter() - start
     if not row["solved"]:
         return row
     tracking = check_reference(ref, config=config)[1]
@@ -135,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variant", action="append", required=True, help="LABEL=KEY=VALUE,...")
     parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
     parser.add_argument(
+        "--polish",
+        default="",
+        help="KEY=VALUE,...: re-solve each solution warm-started with these settings too",
+    )
+    parser.add_argument(
         "--contact-reach",
         type=float,
         default=0.0,
@@ -150,13 +165,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.suffix != ".md":
         raise SystemExit(f"error: --out must end in .md, got {args.out}")
     variants = [parse_variant(v) for v in args.variant]
+    try:
+        polish = parse_overrides([item for item in args.polish.split(",") if item])
+    except ValueError as exc:
+        raise SystemExit(f"error: --polish {args.polish!r}: {exc}") from None
     for label, overrides in variants:  # bad settings fail now, not in a worker
         try:
-            build_settings(args.manoeuvre, overrides)
+            build_settings(args.manoeuvre, {**overrides, **polish})
         except (KeyError, TypeError, ValueError) as exc:
-            raise SystemExit(f"error: --variant {label!r}: {exc}") from None
+            where = f"--variant {label!r}" + (" with --polish" if polish else "")
+            raise SystemExit(f"error: {where}: {exc}") from None
     seeds = [None, *range(args.seeds)]
-    jobs = [(args.manoeuvre, label, o, seed, config) for label, o in variants for seed in seeds]
+    jobs = [
+        (args.manoeuvre, label, o, seed, config, polish) for label, o in variants for seed in seeds
+    ]
     rows = []
     pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     try:

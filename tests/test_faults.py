@@ -179,6 +179,9 @@ def test_every_reader_turns_a_damaged_file_into_a_reference_error(damaged, kind,
         (["--set", "final_upright_tolerance_deg=0"], "final_upright_tolerance_deg"),
         (["--set", "min_wheel_height=-1"], "min_wheel_height"),
         (["--set", "pop_node=70"], "pop_node"),
+        (["--polish", "foot_clearance=0"], "foot_clearance"),
+        (["--polish", "nosuch=1"], "unknown setting"),
+        (["--set", "contact_rest_weight=-1"], "contact_rest_weight"),
     ],
 )
 def test_absurd_settings_are_refused_at_once(tmp_path, args, says):

@@ -50,6 +50,14 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
     solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
     _repeatable(solve, "--set", "sets", "KEY=VALUE", "override a model or problem setting")
+    _repeatable(
+        solve,
+        "--polish",
+        "polish",
+        "KEY=VALUE",
+        "solve again, warm-started from the solution, with this setting on top "
+        "(e.g. foot_clearance=0.005); the second solve is the one written",
+    )
     solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
     solve.add_argument(
         "--impact",
@@ -189,6 +197,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.design is not None:
         overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
+    polish = parse_overrides(args.polish)
+    if polish:  # a bad polish setting is an error now, not after the first solve
+        build_settings(args.manoeuvre, {**overrides, **polish})
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
     check_writable(args.out, "--out")
@@ -201,6 +212,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 result = solve_warm(params, settings, warm, printer=printer)
             else:
                 result = solve_cold(params, settings, seed=args.seed, printer=printer)
+            if polish and result.solved:
+                first = solution_reference(params, settings, result)
+                params, settings = build_settings(args.manoeuvre, {**overrides, **polish})
+                if printer:
+                    printer(f"polish: solving again from the solution with {polish}")
+                result = solve_warm(params, settings, first, printer=printer)
     except Interrupted as stop:
         print(f"\n{settings.manoeuvre}: {stop}; nothing written", file=sys.stderr)
         return stop.exit_code
@@ -213,6 +230,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         result,
         warm_start=str(args.warm_start) if args.warm_start else None,
         seed=args.seed,
+        polish=polish or None,
     )
     # the command that made the reference, to make it again
     ref.meta["command"] = shlex.join(["python", "-m", "trajopt", *getattr(args, "argv", [])])
