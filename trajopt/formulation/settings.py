@@ -101,7 +101,6 @@ class ProblemSettings:
     #: Under the trapezoid rule a closed contact can ring (gap 0 at every node
     #: while its normal velocity flips sign node to node), which J_S charges for
     contact_rest_weight: float = 0.0
-    foot_touch_load: float = 30.0
     #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
