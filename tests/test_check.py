@@ -85,6 +85,21 @@ def test_check_one_step_prints_the_defects(capsys):
     main(["check", "--one-step", str(shipped_reference_path("OD"))])
     out = capsys.readouterr().out
     assert "one step: defect p90" in out and "targets (one step)" in out
+    assert "resting contacts: normal speed p90" in out
+
+
+def test_the_resting_contact_line_names_the_worst_contact():
+    import dataclasses
+
+    from trajopt.outputs.check import format_one_step, one_step_summary
+
+    ref = ReferenceMotion.load(shipped_reference_path("OD"))
+    arrays = dict(ref.arrays)
+    arrays["dq"] = ref["dq"].copy()
+    arrays["dq"][6, 10] += 0.9  # the front leg extends at node 6: its foot moves off the deck
+    ringing = dataclasses.replace(ref, arrays=arrays)
+    line = format_one_step(one_step_summary(ref), ringing).splitlines()[1]
+    assert "front foot, node 6" in line
 
 
 @pytest.mark.parametrize("manoeuvre", ["SO", "RO", "OD", "OU"])

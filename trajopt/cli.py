@@ -327,7 +327,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         failed = failed or not rows[-1].meets_targets
         if args.one_step:
             summary = one_step_summary(ref, config)
-            print(format_one_step(summary))
+            print(format_one_step(summary, ref))
             failed = failed or not summary.meets_targets
         if args.video is not None:
             target = args.video

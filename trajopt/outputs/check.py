@@ -71,13 +71,26 @@ def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> O
     return OneStepSummary(one_step_defects(ref, config), strike)
 
 
-def format_one_step(summary: OneStepSummary) -> str:
+def format_one_step(summary: OneStepSummary, ref: ReferenceMotion | None = None) -> str:
+    """The one-step line; with ``ref`` also how fast its resting contacts move
+    along their normals (:func:`ollie_env.metrics.resting_contact_speed`)."""
     strike = "no strike" if summary.at_strike is None else f"at the strike {summary.at_strike:.2f}"
-    return (
+    text = (
         f"  one step: defect p90 {summary.p90:.2f} m/s, max {summary.away.max():.2f} m/s "
         f"(node {summary.worst_node}), {strike} m/s"
         f"{'' if summary.meets_targets else '  <-- above target'}"
     )
+    if ref is not None:
+        resting = metrics.resting_contact_speed(ref)
+        moving = resting[resting > 0]
+        p90 = float(np.percentile(moving, 90)) if moving.size else 0.0
+        node, contact = np.unravel_index(int(np.argmax(resting)), resting.shape)
+        names = ("back wheel", "front wheel", "back foot", "front foot")
+        text += (
+            f"\n  resting contacts: normal speed p90 {p90:.3f} m/s, max {resting.max():.3f} m/s "
+            f"({names[contact]}, node {node + 1}); a rigid contact at rest has 0"
+        )
+    return text
 
 
 @dataclass
