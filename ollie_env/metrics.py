@@ -107,12 +107,14 @@ def peak_grf_bw(ref: ReferenceMotion) -> dict[str, float]:
 
 #: a contact force above this share of the rider's weight counts as a load
 LOAD_TOL_BW = 0.01
+#: the columns of :func:`resting_contact_speed`
+RESTING_CONTACTS = ("back_wheel", "front_wheel", "back_foot", "front_foot")
 
 
 def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     """(N-1, 4) normal speed [m/s] of each resting wheel and foot at a step's end.
 
-    Columns: back wheel, front wheel, back foot, front foot. Entry ``k`` is the
+    Columns: :data:`RESTING_CONTACTS`. Entry ``k`` is the
     contact's speed off or into its surface (world vertical for a wheel, the
     deck normal for a foot) at node ``k+1``, where the contact was closed at
     both ends of step ``k`` and loaded over it; zero elsewhere. A rigid
@@ -129,13 +131,10 @@ def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     normal_speed = np.concatenate(
         [geo["ground_vel"][:, :2, 1], geo["feet_deck_vel"][:, :, 1]], axis=1
     )  # (N, 4)
-    names = ("back_wheel", "front_wheel", "back_foot", "front_foot")
-    idx = [ref.contact(name) for name in names]
+    idx = [ref.contact(name) for name in RESTING_CONTACTS]
     gap = ref["contact_gap"][:, idx]
-    force = ref["contact_force"][:, idx]
-    wheel_load = force[:, :2, 1]
-    _, foot_load = kin.deck_components(ref["q"][:, 2], force[:, 2:])
-    load = np.concatenate([wheel_load, foot_load], axis=1) / rider_body_weight(ref)
+    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
+    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
     closed = gap < CONTACT_TOL
     resting = closed[:-1] & closed[1:] & (load[:-1] > LOAD_TOL_BW)
     return np.where(resting, np.abs(normal_speed[1:]), 0.0)

@@ -98,7 +98,7 @@ def test_the_resting_contact_line_names_the_worst_contact():
     arrays["dq"] = ref["dq"].copy()
     arrays["dq"][6, 10] += 0.9  # the front leg extends at node 6: its foot moves off the deck
     ringing = dataclasses.replace(ref, arrays=arrays)
-    line = format_one_step(one_step_summary(ref), ringing).splitlines()[1]
+    line = format_one_step(one_step_summary(ringing)).splitlines()[1]
     assert "front foot, node 6" in line
 
 

@@ -198,8 +198,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
     polish = parse_overrides(args.polish)
-    if polish:  # a bad polish setting is an error now, not after the first solve
-        build_settings(args.manoeuvre, {**overrides, **polish})
+    # a bad polish setting is an error now, not after the first solve
+    polished = build_settings(args.manoeuvre, {**overrides, **polish}) if polish else None
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
     check_writable(args.out, "--out")
@@ -212,9 +212,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 result = solve_warm(params, settings, warm, printer=printer)
             else:
                 result = solve_cold(params, settings, seed=args.seed, printer=printer)
-            if polish and result.solved:
+            if polished is not None and result.solved:
                 first = solution_reference(params, settings, result)
-                params, settings = build_settings(args.manoeuvre, {**overrides, **polish})
+                params, settings = polished
                 if printer:
                     printer(f"polish: solving again from the solution with {polish}")
                 result = solve_warm(params, settings, first, printer=printer)
@@ -327,7 +327,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         failed = failed or not rows[-1].meets_targets
         if args.one_step:
             summary = one_step_summary(ref, config)
-            print(format_one_step(summary, ref))
+            print(format_one_step(summary))
             failed = failed or not summary.meets_targets
         if args.video is not None:
             target = args.video

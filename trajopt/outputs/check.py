@@ -37,6 +37,8 @@ class OneStepSummary:
 
     defects: np.ndarray  # (N-1,) m/s
     strike: int | None  # the tail strike's node
+    #: (N-1, 4) m/s, :func:`ollie_env.metrics.resting_contact_speed`
+    resting: np.ndarray | None = None
 
     @property
     def away(self) -> np.ndarray:
@@ -68,27 +70,26 @@ class OneStepSummary:
 
 def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> OneStepSummary:
     strike = int(ref["impact_nodes"][0]) if ref["impact_nodes"].size else None
-    return OneStepSummary(one_step_defects(ref, config), strike)
+    return OneStepSummary(one_step_defects(ref, config), strike, metrics.resting_contact_speed(ref))
 
 
-def format_one_step(summary: OneStepSummary, ref: ReferenceMotion | None = None) -> str:
-    """The one-step line; with ``ref`` also how fast its resting contacts move
-    along their normals (:func:`ollie_env.metrics.resting_contact_speed`)."""
+def format_one_step(summary: OneStepSummary) -> str:
+    """The one-step line, and how fast the resting contacts move along their normals."""
     strike = "no strike" if summary.at_strike is None else f"at the strike {summary.at_strike:.2f}"
     text = (
         f"  one step: defect p90 {summary.p90:.2f} m/s, max {summary.away.max():.2f} m/s "
         f"(node {summary.worst_node}), {strike} m/s"
         f"{'' if summary.meets_targets else '  <-- above target'}"
     )
-    if ref is not None:
-        resting = metrics.resting_contact_speed(ref)
+    resting = summary.resting
+    if resting is not None:
         moving = resting[resting > 0]
         p90 = float(np.percentile(moving, 90)) if moving.size else 0.0
         node, contact = np.unravel_index(int(np.argmax(resting)), resting.shape)
-        names = ("back wheel", "front wheel", "back foot", "front foot")
+        name = metrics.RESTING_CONTACTS[contact].replace("_", " ")
         text += (
             f"\n  resting contacts: normal speed p90 {p90:.3f} m/s, max {resting.max():.3f} m/s "
-            f"({names[contact]}, node {node + 1}); a rigid contact at rest has 0"
+            f"({name}, node {node + 1}); a rigid contact at rest has 0"
         )
     return text
 
