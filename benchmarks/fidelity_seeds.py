@@ -14,10 +14,8 @@ the peak take-off and landing GRFs.
         --out benchmarks/results/fidelity_so.md
 
 A variant is ``LABEL=KEY=VALUE,KEY=VALUE`` (``LABEL=`` for the defaults).
-``--polish KEY=VALUE,...`` makes every solve two passes: the cold solve, then
-a solve warm-started from it with the polish settings on top of the
-variant's; the second pass is the one measured (``--polish
-foot_clearance=0.005``: docs/physical_fidelity.md).
+Every solve is the CLI's: two passes under ``polish_foot_clearance``
+(:mod:`trajopt.outputs.two_pass`; ``polish_foot_clearance=none`` for one).
 Writes a Markdown table (medians, and how many solves meet each target) and
 the rows as JSON beside it.
 """
@@ -49,7 +47,7 @@ from trajopt.outputs.check import (  # noqa: E402
     one_step_summary,
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
-from trajopt.solver.solve import solve_cold, solve_warm  # noqa: E402
+from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 
 
 def parse_variant(text: str) -> tuple[str, dict[str, str]]:
@@ -63,20 +61,15 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig, dict]) -> dict:
-    """Solve one (variant, seed), polish it if asked, and measure its reference
-    in the simulator ``config``."""
-    manoeuvre, label, overrides, seed, config, polish = job
+def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict:
+    """Solve one (variant, seed) and measure its reference in the simulator ``config``."""
+    manoeuvre, label, overrides, seed, config = job
     params, settings = build_settings(manoeuvre, overrides)
     start = time.perf_counter()
-    result = solve_cold(params, settings, seed=seed, printer=None)
-    ref = solution_reference(params, settings, result)
+    result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
+    ref = solution_reference(params, result.problem.settings, result)
     row = {"variant": label, "seed": seed, "solved": bool(ref.meta["solver"]["solved"])}
-    if row["solved"] and polish:
-        params, settings = build_settings(manoeuvre, {**overrides, **polish})
-        result = solve_warm(params, settings, ref, printer=None)
-        ref = solution_reference(params, settings, result)
-        row["solved"] = bool(ref.meta["solver"]["solved"])
+    row["second_pass"] = result.problem.settings.foot_clearance is not None
     row["wall_time"] = time.perf_counter() - start
     if not row["solved"]:
         return row
@@ -145,11 +138,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variant", action="append", required=True, help="LABEL=KEY=VALUE,...")
     parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
     parser.add_argument(
-        "--polish",
-        default="",
-        help="KEY=VALUE,...: re-solve each solution warm-started with these settings too",
-    )
-    parser.add_argument(
         "--contact-reach",
         type=float,
         default=0.0,
@@ -165,20 +153,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.suffix != ".md":
         raise SystemExit(f"error: --out must end in .md, got {args.out}")
     variants = [parse_variant(v) for v in args.variant]
-    try:
-        polish = parse_overrides([item for item in args.polish.split(",") if item])
-    except ValueError as exc:
-        raise SystemExit(f"error: --polish {args.polish!r}: {exc}") from None
     for label, overrides in variants:  # bad settings fail now, not in a worker
         try:
-            build_settings(args.manoeuvre, {**overrides, **polish})
+            build_settings(args.manoeuvre, overrides)
         except (KeyError, TypeError, ValueError) as exc:
-            where = f"--variant {label!r}" + (" with --polish" if polish else "")
-            raise SystemExit(f"error: {where}: {exc}") from None
+            raise SystemExit(f"error: --variant {label!r}: {exc}") from None
     seeds = [None, *range(args.seeds)]
-    jobs = [
-        (args.manoeuvre, label, o, seed, config, polish) for label, o in variants for seed in seeds
-    ]
+    jobs = [(args.manoeuvre, label, o, seed, config) for label, o in variants for seed in seeds]
     rows = []
     pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     try:

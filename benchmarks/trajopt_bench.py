@@ -35,16 +35,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
-from trajopt.solver.solve import solve_cold  # noqa: E402
+from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 
 
 def run_one(job: tuple[str, int | None, int, dict[str, str]]) -> dict:
     manoeuvre, seed, nodes, overrides = job
     params, settings = build_settings(manoeuvre, {**overrides, "nodes": nodes})
     start = time.perf_counter()
-    result = solve_cold(params, settings, seed=seed, printer=None)
+    result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
-    ref = solution_reference(params, settings, result)
+    ref = solution_reference(params, result.problem.settings, result)
     evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
     return {
         "manoeuvre": manoeuvre,
@@ -55,11 +55,14 @@ def run_one(job: tuple[str, int | None, int, dict[str, str]]) -> dict:
         "iterations": result.iterations,
         "wall_time": wall,
         "function_eval_time": evals,
-        "attempts": max(entry["attempt"] for entry in result.stage_log),
+        "attempts": max(entry.get("attempt", 1) for entry in result.stage_log),
         "contact_sequence": result.contact_sequence,
         "stages": [
             {
-                **{k: entry[k] for k in ("attempt", "stage", "status", "iterations", "J_P")},
+                **{k: entry[k] for k in ("stage", "status", "iterations", "J_P")},
+                # the retry ladder's attempt; the second pass's entries have none
+                "attempt": entry.get("attempt"),
+                "pass": entry.get("pass", 1),
                 # the largest J_P of the stage where it is watched (unscheduled stages)
                 "peak_J_P": entry["peak_J_P"],
                 "wall_time": entry["wall_time"],

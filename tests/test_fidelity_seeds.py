@@ -44,26 +44,9 @@ def test_one_solve_is_measured_like_the_check(tmp_path):
     assert "| d | 1/1 | 1/1 | 1/1 |" in out.read_text()
 
 
-def test_a_bad_polish_fails_before_any_solve(tmp_path):
+def test_a_bad_variant_fails_before_any_solve(tmp_path):
     out = tmp_path / "f.md"
-    for polish, message in (("x", "--polish"), ("foot_clearance=-1", "with --polish")):
-        with pytest.raises(SystemExit, match=message):
-            fidelity.main(["OD", "--variant", "d=", "--polish", polish, "--out", str(out)])
+    for variant in ("x", "d=polish_foot_clearance=-1"):
+        with pytest.raises(SystemExit, match="--variant"):
+            fidelity.main(["OD", "--variant", variant, "--out", str(out)])
     assert not out.exists()
-
-
-def test_a_polished_solve_is_the_one_measured(tmp_path, monkeypatch):
-    seen = []
-    real = fidelity.solve_warm
-
-    def spy(params, settings, reference, printer=None):
-        seen.append((settings.effort_rate_weight, reference.meta["settings"]["effort_rate_weight"]))
-        return real(params, settings, reference, printer=printer)
-
-    monkeypatch.setattr(fidelity, "solve_warm", spy)
-    out = tmp_path / "od.md"
-    args = ["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", "--out", str(out)]
-    assert fidelity.main([*args, "--polish", "effort_rate_weight=1e-5"]) == 0
-    assert seen == [(1e-5, 0.0)]  # warm-started from the cold solve, with the polish on top
-    (row,) = json.loads(out.with_suffix(".json").read_text())
-    assert row["solved"] and row["ollie"] and row["board_rms"] < 0.03

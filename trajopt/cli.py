@@ -50,14 +50,6 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
     solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
     _repeatable(solve, "--set", "sets", "KEY=VALUE", "override a model or problem setting")
-    _repeatable(
-        solve,
-        "--polish",
-        "polish",
-        "KEY=VALUE",
-        "solve again, warm-started from the solution, with this setting on top "
-        "(e.g. foot_clearance=0.005); the second solve is the one written",
-    )
     solve.add_argument("--config", type=Path, help="TOML or YAML file of settings")
     solve.add_argument(
         "--impact",
@@ -180,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from trajopt.outputs.export import solution_reference
-    from trajopt.solver.solve import solve_cold, solve_warm
+    from trajopt.outputs.two_pass import solve_cold_two_pass, solve_warm_two_pass
 
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
@@ -197,9 +189,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.design is not None:
         overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
-    polish = parse_overrides(args.polish)
-    # a bad polish setting is an error now, not after the first solve
-    polished = build_settings(args.manoeuvre, {**overrides, **polish}) if polish else None
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
     check_writable(args.out, "--out")
@@ -209,28 +198,23 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         with handle_stop_signals():
             if warm is not None:
-                result = solve_warm(params, settings, warm, printer=printer)
+                result = solve_warm_two_pass(params, settings, warm, printer=printer)
             else:
-                result = solve_cold(params, settings, seed=args.seed, printer=printer)
-            if polished is not None and result.solved:
-                first = solution_reference(params, settings, result)
-                params, settings = polished
-                if printer:
-                    printer(f"polish: solving again from the solution with {polish}")
-                result = solve_warm(params, settings, first, printer=printer)
+                result = solve_cold_two_pass(params, settings, seed=args.seed, printer=printer)
     except Interrupted as stop:
         print(f"\n{settings.manoeuvre}: {stop}; nothing written", file=sys.stderr)
         return stop.exit_code
     except KeyboardInterrupt:
         print(f"\n{settings.manoeuvre}: interrupted; nothing written", file=sys.stderr)
         return 130
+    # the settings the written solution solved (a second pass adds foot_clearance)
+    settings = result.problem.settings
     ref = solution_reference(
         params,
         settings,
         result,
         warm_start=str(args.warm_start) if args.warm_start else None,
         seed=args.seed,
-        polish=polish or None,
     )
     # the command that made the reference, to make it again
     ref.meta["command"] = shlex.join(["python", "-m", "trajopt", *getattr(args, "argv", [])])

@@ -22,6 +22,15 @@ from trajopt.formulation.settings import ProblemSettings
 EDGE_MARGIN = 0.3  # m: airborne points this close to a step-up edge may be on either side
 CONTACT_GAP = 1e-3  # m: a sketch point this close to its surface is in contact
 BACK_FOOT_OFF = (2, 3)  # nodes before and after the pop without back-foot force
+#: a guess resampled from a solution carries its contacts' loads under this
+#: key: (4, N) [N], back and front wheel, back and front foot, the force of
+#: node n (the one that pairs with the gap at node n+1)
+SOLUTION_LOADS = "solution_loads"
+LOAD_MIN = 1.0  # N: under a load reading, a contact that carries less is open
+#: how a schedule is read off a guess: "gaps" (wheels closed where they touch,
+#: feet by the sketch's pattern), "wheel loads" (wheels closed where they touch
+#: and carry load, feet by the pattern), "loads" (wheels and feet by their loads)
+READINGS = ("gaps", "wheel loads", "loads")
 
 
 @dataclass(frozen=True)
@@ -44,9 +53,26 @@ class ContactSchedule:
 
 
 def schedule_from_guess(
-    p: SkaterParams, s: ProblemSettings, guess: dict[str, np.ndarray]
+    p: SkaterParams, s: ProblemSettings, guess: dict[str, np.ndarray], reading: str = "gaps"
 ) -> ContactSchedule:
-    """Read a contact schedule off a guess's kinematics."""
+    """Read a contact schedule off a guess (``reading``: one of :data:`READINGS`).
+
+    ``"gaps"`` reads the guess's kinematics: a wheel is closed where it
+    touches the ground, and the feet follow the sketch's pattern (on the deck
+    throughout, but for the back foot around the pop). A guess from a
+    solution (one that carries :data:`SOLUTION_LOADS`) can be read off its
+    loads instead: under ``"wheel loads"`` a wheel is closed only where it
+    also carries at least :data:`LOAD_MIN`, so that a wheel skimming the
+    ground a millimetre up and down is left free rather than closed and
+    opened node by node; under ``"loads"`` the feet are read the same way,
+    closed where they carry ``LOAD_MIN`` (``foot_touch_load`` under
+    ``foot_clearance``, below which a foot must clear the deck).
+    """
+    if reading not in READINGS:
+        raise ValueError(f"schedule reading must be one of {READINGS}, got {reading!r}")
+    loads = guess.get(SOLUTION_LOADS)
+    if reading != "gaps" and loads is None:
+        raise ValueError(f"the {reading!r} schedule reading needs a guess from a solution")
     q = guess["q"].T
     k = kin.evaluate(p, q)
     points = k["ground"]  # (N, 4, 2)
@@ -58,7 +84,13 @@ def schedule_from_guess(
     # force at node n pairs with the gap at node n+1
     wheels = np.vstack([wheel_down[1:], wheel_down[-1:]]).T
     feet = np.ones((2, s.nodes), dtype=bool)
-    if s.pop_node is not None:
+    if reading != "gaps":
+        loads = np.asarray(loads)
+        wheels = wheels & (loads[:2] >= LOAD_MIN)
+    if reading == "loads":
+        foot_min = LOAD_MIN if s.foot_clearance is None else s.foot_touch_load
+        feet = loads[2:] >= foot_min
+    elif s.pop_node is not None:
         # the back foot leaves the tail just before it strikes the ground
         lo, hi = max(0, s.pop_node - BACK_FOOT_OFF[0]), min(s.nodes, s.pop_node + BACK_FOOT_OFF[1])
         feet[0, lo:hi] = False

@@ -71,13 +71,14 @@ class ProblemSettings:
     leg_extension_rate_max: float | None = None
     #: how a step moves the positions: "euler" (semi-implicit, with the
     #: step's end velocity) or "trapezoid" (the mean of its two ends: exact
-    #: for the constant acceleration a node's forces give)
-    position_rule: str = "euler"
+    #: for the constant acceleration a node's forces give; the default: Euler
+    #: lets a fast leg pass its hard stop within a step, docs/physical_fidelity.md)
+    position_rule: str = "trapezoid"
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates of change squared over time [per
     #: BW^2/s]: a cost on pumping the legs fast
-    effort_rate_weight: float = 0.0
+    effort_rate_weight: float = 1e-5
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
     #: leaves the feet's load on the deck free
     wheel_force_weight: float = 0.0
@@ -96,11 +97,15 @@ class ProblemSettings:
     #: deck with no load, a contact no simulator resolves the same way)
     foot_clearance: float | None = None
     foot_touch_load: float = 30.0
+    #: a solved solve is solved again from its solution with ``foot_clearance``
+    #: set to this [m] (None: one pass); the second pass is the one returned
+    #: when it solves (trajopt.outputs.two_pass; the CLI, studies and benchmarks)
+    polish_foot_clearance: float | None = 0.005
     #: weight of J_S, each wheel's and foot's load times its normal velocity
     #: squared at the end of the load's step, over time [per BW (m/s)^2 s].
     #: Under the trapezoid rule a closed contact can ring (gap 0 at every node
     #: while its normal velocity flips sign node to node), which J_S charges for
-    contact_rest_weight: float = 0.0
+    contact_rest_weight: float = 100.0
     #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
@@ -165,6 +170,10 @@ class ProblemSettings:
             )
         if self.foot_clearance is not None and not self.foot_clearance > 0:
             raise ValueError(f"foot_clearance must be positive [m], got {self.foot_clearance}")
+        if self.polish_foot_clearance is not None and not self.polish_foot_clearance > 0:
+            raise ValueError(
+                f"polish_foot_clearance must be positive [m], got {self.polish_foot_clearance}"
+            )
         if not self.foot_touch_load > 0:
             raise ValueError(f"foot_touch_load must be positive [N], got {self.foot_touch_load}")
         if not self.step_factor_min <= self.step_factor_max:

@@ -75,10 +75,12 @@ def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> O
 
 def format_one_step(summary: OneStepSummary) -> str:
     """The one-step line, and how fast the resting contacts move along their normals."""
-    strike = "no strike" if summary.at_strike is None else f"at the strike {summary.at_strike:.2f}"
+    strike = (
+        "no strike" if summary.at_strike is None else f"at the strike {summary.at_strike:.2f} m/s"
+    )
     text = (
         f"  one step: defect p90 {summary.p90:.2f} m/s, max {summary.away.max():.2f} m/s "
-        f"(node {summary.worst_node}), {strike} m/s"
+        f"(node {summary.worst_node}), {strike}"
         f"{'' if summary.meets_targets else '  <-- above target'}"
     )
     resting = summary.resting

@@ -104,9 +104,10 @@ class StagedSolve:
         schedule_guess: dict[str, np.ndarray],
         printer: Callable[[str], None] | None,
         progress_every: int,
+        schedule_reading: str = "gaps",
     ):
         self.params, self.settings = params, settings
-        self.schedule_guess = schedule_guess
+        self.schedule_guess, self.schedule_reading = schedule_guess, schedule_reading
         self.printer, self.progress_every = printer, progress_every
         self.full = compile_problem(transcribe(params, settings))
         STOP.check("setup (building the NLP)")
@@ -127,7 +128,9 @@ class StagedSolve:
         mode = stage_mode(stage)
         if mode not in self.bounds:
             if self.schedule is None:
-                self.schedule = schedule_from_guess(self.params, self.settings, self.schedule_guess)
+                self.schedule = schedule_from_guess(
+                    self.params, self.settings, self.schedule_guess, self.schedule_reading
+                )
             variant = dataclasses.replace(self.schedule, coulomb=mode == "coulomb")
             self.bounds[mode] = scheduled_bounds(self.full.prob, variant)
         return self.bounds[mode]
@@ -248,13 +251,16 @@ def solve(
     printer: Callable[[str], None] | None = print,
     progress_every: int = 50,
     schedule_guess: dict[str, np.ndarray] | None = None,
+    schedule_reading: str = "gaps",
 ) -> SolveResult:
     """Transcribe and solve. ``guess`` defaults to the deterministic sketch.
 
     The scheduled stages read their contact schedule off ``schedule_guess``
-    (default: ``guess``). A perturbed guess should pass the unperturbed
-    sketch here: noise of a few centimetres would otherwise open and close
-    the wheels' contacts at random nodes of the schedule.
+    (default: ``guess``), as ``schedule_reading`` says
+    (:func:`trajopt.formulation.schedule.schedule_from_guess`). A perturbed
+    guess should pass the unperturbed sketch here: noise of a few
+    centimetres would otherwise open and close the wheels' contacts at
+    random nodes of the schedule.
 
     With the default stages, a cold start first solves the mode-scheduled
     relaxation (contacts read off the guess), then the unscheduled problem
@@ -267,7 +273,9 @@ def solve(
     STOP.check("setup")
     guess = guess if guess is not None else initial_guess(params, settings)
     schedule_guess = schedule_guess if schedule_guess is not None else guess
-    run = StagedSolve(params, settings, guess, schedule_guess, printer, progress_every)
+    run = StagedSolve(
+        params, settings, guess, schedule_guess, printer, progress_every, schedule_reading
+    )
     run.timing["build"] = time.perf_counter() - start
     if printer:
         printer(
@@ -344,13 +352,19 @@ def solve_warm(
     settings: ProblemSettings,
     reference,
     printer: Callable[[str], None] | None = print,
+    schedule_reading: str = "gaps",
 ) -> SolveResult:
     """The staged solve from an earlier solution (a ReferenceMotion): its
-    trajectory resampled as the guess, its contact schedule read off it."""
+    trajectory resampled as the guess, its contact schedule read off it
+    (``schedule_reading``, as :func:`solve` takes it)."""
     from trajopt.solver.warm_start import guess_from_reference
 
     return solve(
-        params, settings, guess=guess_from_reference(reference, params, settings), printer=printer
+        params,
+        settings,
+        guess=guess_from_reference(reference, params, settings),
+        printer=printer,
+        schedule_reading=schedule_reading,
     )
 
 

@@ -8,6 +8,7 @@ from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation.impact_nlp import impact_guess
+from trajopt.formulation.schedule import SOLUTION_LOADS
 from trajopt.formulation.settings import ProblemSettings
 
 
@@ -49,6 +50,8 @@ def guess_from_reference(
         "slip_neg": np.maximum(-slip, 0).T,
         "start_speed": np.array([[dq[0, 0]]]),
     }
+    # the contacts' loads [N], to read the scheduled stages' contacts off
+    guess[SOLUTION_LOADS] = np.vstack([np.maximum(wheels, 0).T, np.maximum(f_n, 0).T]) * bw
     if s.pop_node is not None:
         k = s.pop_node
         guess.update(impact_guess(s, p, q[k], dq[k]))

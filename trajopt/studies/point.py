@@ -62,7 +62,7 @@ def solve_point(
     try:
         from trajopt.outputs.export import solution_reference
         from trajopt.formulation.settings import build_settings
-        from trajopt.solver.solve import solve_cold
+        from trajopt.outputs.two_pass import solve_cold_two_pass
 
         params, settings = build_settings(manoeuvre, {**fixed, **point})
         result = None
@@ -72,8 +72,8 @@ def solve_point(
         if result is None or not result.solved:
             if result is not None:
                 row["start"] = f"cold (warm from {Path(warm_path).name} did not solve)"
-            result = solve_cold(params, settings, printer=None)
-        ref = solution_reference(params, settings, result)
+            result = solve_cold_two_pass(params, settings, printer=None)
+        ref = solution_reference(params, result.problem.settings, result)
         row.update(_result_columns(ref, result))
         if row["solved"]:
             ref.save(reference_path)
@@ -94,13 +94,13 @@ def _solve_warm(params, settings, warm_path: str):
     """The staged solve from a neighbour's reference (None if it cannot be read)."""
     from ollie_env.reference import ReferenceMotion
 
-    from trajopt.solver.solve import solve_warm
+    from trajopt.outputs.two_pass import solve_warm_two_pass
 
     try:
         warm = ReferenceMotion.load(warm_path)
     except (OSError, ValueError):
         return None
-    return solve_warm(params, settings, warm, printer=None)
+    return solve_warm_two_pass(params, settings, warm, printer=None)
 
 
 def _time_up() -> None:

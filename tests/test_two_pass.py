@@ -1,0 +1,110 @@
+"""The schedule readings of a warm start, and the two-pass solve
+(trajopt.outputs.two_pass): the second pass is kept only when it solves, and
+its feet press or keep clear."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from trajopt.formulation.schedule import SOLUTION_LOADS, schedule_from_guess
+from trajopt.formulation.settings import build_settings
+from trajopt.outputs import two_pass
+from trajopt.outputs.export import solution_reference
+from trajopt.solver.guess import initial_guess
+from trajopt.solver.solve import solve_cold
+
+
+def _guess_with_loads(manoeuvre: str, **overrides):
+    params, settings = build_settings(manoeuvre, overrides)
+    guess = initial_guess(params, settings)
+    loads = np.zeros((4, settings.nodes))
+    return params, settings, guess, loads
+
+
+def test_a_grazing_wheel_is_closed_by_its_gap_and_open_by_its_load():
+    params, settings, guess, loads = _guess_with_loads("SO")
+    by_gap = schedule_from_guess(params, settings, guess)
+    assert by_gap.wheels[:, :5].all()  # the sketch stands on its wheels
+    loads[:, :] = 500.0
+    loads[1, 2] = 0.2  # the front wheel touches at node 3 with no load
+    guess[SOLUTION_LOADS] = loads
+    by_load = schedule_from_guess(params, settings, guess, "wheel loads")
+    assert not by_load.wheels[1, 2] and by_load.wheels[1, 1] and by_load.wheels[0, 2]
+    # the feet keep the sketch's pattern under "wheel loads"
+    np.testing.assert_array_equal(by_load.feet, by_gap.feet)
+
+
+def test_feet_read_off_their_loads_must_reach_the_touch_load_under_clearance():
+    params, settings, guess, loads = _guess_with_loads("SO", foot_clearance=0.005)
+    loads[2:, :] = 10.0  # both feet rest with 10 N
+    loads[3, 7] = 50.0
+    guess[SOLUTION_LOADS] = loads
+    schedule = schedule_from_guess(params, settings, guess, "loads")
+    assert schedule.feet[1, 7] and schedule.feet.sum() == 1  # 10 N < the 30 N touch load
+    plain = dataclasses.replace(settings, foot_clearance=None)
+    assert schedule_from_guess(params, plain, guess, "loads").feet.all()  # 10 N >= 1 N
+
+
+def test_a_load_reading_needs_a_solution_and_a_known_name():
+    params, settings, guess, _ = _guess_with_loads("OD")
+    with pytest.raises(ValueError, match="from a solution"):
+        schedule_from_guess(params, settings, guess, "loads")
+    with pytest.raises(ValueError, match="schedule reading"):
+        schedule_from_guess(params, settings, guess, "forces")
+
+
+@pytest.fixture(scope="module")
+def first_pass():
+    # SO's first pass rests its back foot on the deck unloaded after the pop
+    params, settings = build_settings("SO", {"polish_foot_clearance": 0.005})
+    result = solve_cold(params, settings, printer=None)
+    assert result.solved
+    return params, settings, result
+
+
+def test_the_second_pass_keeps_every_foot_pressing_or_clear(first_pass):
+    params, settings, first = first_pass
+    stages = len(first.stage_log)
+    second = two_pass.second_pass(params, settings, first, printer=None)
+    assert second is not first and second.solved
+    polished = second.problem.settings
+    assert polished.foot_clearance == 0.005 and settings.foot_clearance is None
+    passes = [entry["pass"] for entry in second.stage_log]
+    assert passes.count(1) == stages and 2 in passes
+    assert second.wall_time > first.wall_time
+    assert not _press_or_clear(solution_reference(params, settings, first), polished).all()
+    assert _press_or_clear(solution_reference(params, polished, second), polished).all()
+
+
+def _press_or_clear(ref, settings) -> np.ndarray:
+    """(N-1, 2): each foot carries the touch load over a step or ends it clear."""
+    feet = [ref.contact("back_foot"), ref.contact("front_foot")]
+    load = np.einsum("nci,nci->nc", ref["contact_force"][:, feet], ref["contact_normal"][:, feet])
+    gap_next = ref["contact_gap"][1:, feet]
+    return (load[:-1] >= settings.foot_touch_load - 0.5) | (
+        gap_next >= settings.foot_clearance - 1e-5
+    )
+
+
+def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypatch):
+    params, settings, first = first_pass
+    readings = []
+
+    def unsolved(params, settings, reference, printer=None, schedule_reading="gaps"):
+        readings.append(schedule_reading)
+        return dataclasses.replace(first, success=False, stage_log=[{"stage": "x"}])
+
+    monkeypatch.setattr(two_pass, "solve_warm", unsolved)
+    kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printer=None)
+    assert readings == ["gaps", "wheel loads", "loads"]  # every reading tried in turn
+    assert kept.solved and kept.problem.settings.foot_clearance is None
+    assert [e.get("pass") for e in kept.stage_log].count(2) == 3
+
+
+def test_one_pass_when_the_setting_is_off(first_pass):
+    params, settings, first = first_pass
+    off = dataclasses.replace(settings, polish_foot_clearance=None)
+    assert two_pass.second_pass(params, off, first, printer=None) is first

@@ -1,0 +1,87 @@
+"""Two-pass solves: the solve, then feet that press or keep clear.
+
+A foot that rests on the deck with no load is an event no simulator resolves
+the same way, but a cold solve under ``foot_clearance`` (a foot carries at
+least ``foot_touch_load`` or ends each step that far off the deck) settles in
+optima the simulator tracks worse. Started from a solution instead, the
+clearance removes the grazing and keeps the motion
+(docs/physical_fidelity.md, "Two passes"). Under
+``settings.polish_foot_clearance`` = C every solve here is two: the solve with
+the settings as given, then one warm-started from its reference with
+``foot_clearance`` = C.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+from ollie_env.model import SkaterParams
+from ollie_env.reference import ReferenceMotion
+from trajopt.formulation.schedule import READINGS
+from trajopt.formulation.settings import ProblemSettings
+from trajopt.outputs.export import solution_reference
+from trajopt.solver.solve import SolveResult, solve_cold, solve_warm
+
+Printer = Callable[[str], None] | None
+
+
+def second_pass(
+    params: SkaterParams, settings: ProblemSettings, result: SolveResult, printer: Printer = print
+) -> SolveResult:
+    """Solve again from a solved ``result`` with ``foot_clearance`` set.
+
+    With ``settings.polish_foot_clearance`` None, or ``result`` not solved,
+    ``result`` itself. Otherwise the problem is solved once more from
+    ``result``'s reference with ``foot_clearance`` = ``polish_foot_clearance``,
+    its scheduled stages reading their contacts off that solution by the gaps,
+    then, should that not solve, with the wheels read off their loads, then
+    the feet too (:data:`trajopt.formulation.schedule.READINGS`). The first
+    that solves is returned (its ``problem.settings`` carry the clearance);
+    when none does, ``result`` is. The returned ``stage_log`` holds every
+    stage of both passes (``"pass"`` 1 or 2; the second's with its
+    ``"schedule_reading"``); ``wall_time`` and ``iterations`` count both.
+    """
+    clearance = settings.polish_foot_clearance
+    if clearance is None or not result.solved:
+        return result
+    first = solution_reference(params, settings, result)
+    polished = dataclasses.replace(settings, foot_clearance=clearance)
+    log = [dict(entry, **{"pass": 1}) for entry in result.stage_log]
+    wall, iterations = result.wall_time, result.iterations
+    second = result
+    for reading in READINGS:
+        if printer:
+            printer(f"second pass: foot_clearance {clearance:g} m, contacts read off the {reading}")
+        second = solve_warm(params, polished, first, printer=printer, schedule_reading=reading)
+        log += [dict(e, **{"pass": 2, "schedule_reading": reading}) for e in second.stage_log]
+        wall, iterations = wall + second.wall_time, iterations + second.iterations
+        if second.solved:
+            break
+    chosen = second if second.solved else result
+    if printer and not second.solved:
+        printer("second pass: did not solve; the first pass's solution stands")
+    chosen.stage_log, chosen.wall_time, chosen.iterations = log, wall, iterations
+    return chosen
+
+
+def solve_cold_two_pass(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    seed: int | None = None,
+    printer: Printer = print,
+) -> SolveResult:
+    """:func:`trajopt.solver.solve.solve_cold`, then :func:`second_pass`."""
+    result = solve_cold(params, settings, seed=seed, printer=printer)
+    return second_pass(params, settings, result, printer)
+
+
+def solve_warm_two_pass(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    reference: ReferenceMotion,
+    printer: Printer = print,
+) -> SolveResult:
+    """:func:`trajopt.solver.solve.solve_warm`, then :func:`second_pass`."""
+    result = solve_warm(params, settings, reference, printer=printer)
+    return second_pass(params, settings, result, printer)
