@@ -25,9 +25,9 @@ policy:
   log_std_init: -1.5
 run:
   n_envs: 2
-  timesteps: 1500000
-  eval_freq: 20000
-  eval_episodes: 20
+  timesteps: 1000000
+  eval_freq: 50000
+  eval_episodes: 100
   checkpoint_freq: 100000
   norm_reward: true
   seed: 0
