@@ -19,6 +19,8 @@ from .env_spec import (
     DEFAULT_REWARD_SCALES,
     DEFAULT_REWARD_WEIGHTS,
     ENV_SIM_CONFIG,
+    FALL_TORSO_MARGIN,
+    FALL_TORSO_TILT,
     LOOKAHEAD,
     LOST_BOARD_MARGIN,
     OBS_SIZE,
@@ -293,6 +295,10 @@ class OllieEnv(TrackingTerms, gym.Env):
             self._ref_features.append(self._tracking_features(rows, q, dq, feet))
         pelvis = self.ref_pos[:, ft.PELVIS]
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
+        # a rider who leans as far as the reference does has not fallen
+        torso = self.ref_angle[:, ft.TORSO] - np.pi / 2
+        ref_tilt = np.abs(np.arctan2(np.sin(torso), np.cos(torso)))
+        self.max_torso_tilt = max(FALL_TORSO_TILT, float(ref_tilt.max()) + FALL_TORSO_MARGIN)
         self.reference_peak = peak_wheel_height(ref)
         self.max_off_board = longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN
         self.last_node = last = ref.nodes - 1

@@ -55,6 +55,8 @@ OFF_BOARD_GAP = 0.10  # m: a foot this far above the deck (or past its ends) has
 LOST_BOARD_MARGIN = 5  # steps beyond the reference's longest both-feet-off stretch
 FALL_PELVIS_DROP = 0.25  # m below the reference's lowest pelvis height
 FALL_TORSO_TILT = math.radians(60.0)  # rad from vertical
+#: rad beyond the reference's own largest tilt, where that is the larger limit
+FALL_TORSO_MARGIN = math.radians(15.0)
 FLIP_ANGLE = math.radians(90.0)  # rad of board pitch
 
 

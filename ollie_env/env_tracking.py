@@ -17,7 +17,6 @@ from .env_spec import (
     CONTACT_NAMES,
     CONTACT_TOL,
     FALL_PELVIS_DROP,
-    FALL_TORSO_TILT,
     FLIP_ANGLE,
     OBS_SIZE,
     OFF_BOARD_GAP,
@@ -153,7 +152,7 @@ class TrackingTerms:
         px, py = state.rows[ft.PELVIS][:2]
         if py - self.ground.level_at(px) < self.min_pelvis_height - FALL_PELVIS_DROP:
             return "pelvis too low"
-        if abs(wrap_angle(state.rows[ft.TORSO][2] - math.pi / 2)) > FALL_TORSO_TILT:
+        if abs(wrap_angle(state.rows[ft.TORSO][2] - math.pi / 2)) > self.max_torso_tilt:
             return "torso tilted past limit"
         if abs(wrap_angle(state.rows[ft.BOARD][2])) > FLIP_ANGLE:
             return "board flipped"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import gymnasium as gym
@@ -242,6 +243,29 @@ def test_a_fall_terminates_the_episode():
     assert terminated and not truncated
     assert info["termination"] in ("pelvis too low", "torso tilted past limit", "lost the board")
     assert info["is_success"] is False
+
+
+def test_a_rider_leaning_as_far_as_the_reference_has_not_fallen(tmp_path):
+    """The torso's fall limit is 60 deg, or 15 deg past the reference's own
+    largest tilt where that is more: a reference that starts bent over does
+    not end its episodes at the first step."""
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    upright = gym.make("Ollie-v0", reference=ref).unwrapped
+    assert upright.max_torso_tilt == pytest.approx(np.radians(60.0))
+    arrays = dict(ref.arrays)
+    torso = ref.body("torso")
+    arrays["body_angle"] = ref["body_angle"].copy()
+    arrays["body_angle"][:, torso] = np.pi / 2 + np.radians(-70.0)  # bent 70 deg throughout
+    bent = dataclasses.replace(ref, arrays=arrays)
+    env = gym.make("Ollie-v0", reference=bent, reference_state_init=False)
+    assert env.unwrapped.max_torso_tilt == pytest.approx(np.radians(85.0))
+    env.reset(seed=0)
+    # the shipped OU starts bent about 60.5 deg: under a plain 60 deg limit it fell at once
+    ou = gym.make("Ollie-v0", manoeuvre="OU", reference_state_init=False)
+    ou.reset(seed=0)
+    for _ in range(3):
+        _, _, terminated, _, info = ou.step(np.zeros(ou.action_space.shape))
+        assert info.get("termination") != "torso tilted past limit"
 
 
 def test_no_early_termination_runs_to_the_end():
