@@ -26,7 +26,7 @@ policy:
   log_std_init: -1.5
 run:
   n_envs: 2
-  timesteps: 500000
+  timesteps: 1000000
   eval_freq: 50000
   eval_episodes: 100
   checkpoint_freq: 100000
