@@ -78,7 +78,7 @@ def test_j_s_is_load_times_normal_speed_squared_over_the_step():
 
 
 def test_without_the_weight_j_s_is_zero():
-    p, s = build_settings("SO", {})
+    p, s = build_settings("SO", {"contact_rest_weight": 0.0})
     prob = transcribe(p, s)
     values = prob.variables.unpack(prob.variables.pack(initial_guess(p, s)))
     values["dq"] = np.ones_like(values["dq"])

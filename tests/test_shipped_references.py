@@ -31,7 +31,9 @@ def test_shipped_reference_passes_audit_with_current_model(manoeuvre):
 def test_shipped_reference_shows_the_manoeuvre(manoeuvre):
     ref = _shipped(manoeuvre)
     _, settings = build_settings(manoeuvre, {})
-    assert ref.meta["settings"] == settings.to_dict()
+    # the defaults, and the second pass's clearance: the pass that was written
+    expected = {**settings.to_dict(), "foot_clearance": settings.polish_foot_clearance}
+    assert ref.meta["settings"] == expected
     failed = [f"{f.name}: {f.detail}" for f in check_facts(ref, settings) if not f.holds]
     assert not failed
     assert ref.meta["solver"]["J_P"] < 1e-6

@@ -101,6 +101,7 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
     kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printer=None)
     assert readings == ["gaps", "wheel loads", "loads"]  # every reading tried in turn
     assert kept.solved and kept.problem.settings.foot_clearance is None
+    assert kept.contact_sequence == first.contact_sequence
     assert [e.get("pass") for e in kept.stage_log].count(2) == 3
 
 

@@ -59,6 +59,9 @@ def second_pass(
         if second.solved:
             break
     chosen = second if second.solved else result
+    if chosen is second and second.contact_sequence != "optimised":
+        # the second pass kept the schedule it read off the first solution
+        chosen.contact_sequence = f"{result.contact_sequence}; kept by the second pass"
     if printer and not second.solved:
         printer("second pass: did not solve; the first pass's solution stands")
     chosen.stage_log, chosen.wall_time, chosen.iterations = log, wall, iterations

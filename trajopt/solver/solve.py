@@ -20,7 +20,7 @@ import numpy as np
 
 from ollie_env.model import SkaterParams
 from trajopt.formulation.problem import OllieProblem, transcribe
-from trajopt.formulation.schedule import ContactSchedule, schedule_from_guess
+from trajopt.formulation.schedule import SOLUTION_LOADS, ContactSchedule, schedule_from_guess
 from trajopt.formulation.settings import ProblemSettings
 from trajopt.solver.guess import initial_guess
 from trajopt.solver.interrupt import STOP
@@ -311,10 +311,9 @@ def _result(
         for name, expr in prob.extra_outputs.items()
         if expr.numel() == 1
     }
+    origin = "the warm start" if SOLUTION_LOADS in run.schedule_guess else "the sketch"
     sequence = (
-        "optimised"
-        if free_contacts
-        else "from the sketch (unscheduled stage did not improve on it)"
+        "optimised" if free_contacts else f"from {origin} (unscheduled stage did not improve on it)"
     )
     effort = jf + jt + jc + jr + js
     total = (
