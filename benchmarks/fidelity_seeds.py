@@ -69,7 +69,8 @@ def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict
     result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
     ref = solution_reference(params, result.problem.settings, result)
     row = {"variant": label, "seed": seed, "solved": bool(ref.meta["solver"]["solved"])}
-    row["second_pass"] = result.problem.settings.foot_clearance is not None
+    # the second pass is written with its own settings (foot_clearance set)
+    row["second_pass"] = result.problem.settings.foot_clearance != settings.foot_clearance
     row["wall_time"] = time.perf_counter() - start
     if not row["solved"]:
         return row

@@ -33,6 +33,7 @@ from .env_spec import (
     longest_run,
     merge_weights,
     observation_bounds,
+    wrap_angle,
 )
 from .env_tracking import TrackingTerms
 from .ground import Ground
@@ -296,8 +297,7 @@ class OllieEnv(TrackingTerms, gym.Env):
         pelvis = self.ref_pos[:, ft.PELVIS]
         self.min_pelvis_height = float(np.min(pelvis[:, 1] - self.ground.height_at(pelvis[:, 0])))
         # a rider who leans as far as the reference does has not fallen
-        torso = self.ref_angle[:, ft.TORSO] - np.pi / 2
-        ref_tilt = np.abs(np.arctan2(np.sin(torso), np.cos(torso)))
+        ref_tilt = np.abs(wrap_angle(self.ref_angle[:, ft.TORSO] - np.pi / 2))
         self.max_torso_tilt = max(FALL_TORSO_TILT, float(ref_tilt.max()) + FALL_TORSO_MARGIN)
         self.reference_peak = peak_wheel_height(ref)
         self.max_off_board = longest_run(self._off_board(self.ref_feet)) + LOST_BOARD_MARGIN

@@ -51,7 +51,7 @@ def guess_from_reference(
         "start_speed": np.array([[dq[0, 0]]]),
     }
     # the contacts' loads [N], to read the scheduled stages' contacts off
-    guess[SOLUTION_LOADS] = np.vstack([np.maximum(wheels, 0).T, np.maximum(f_n, 0).T]) * bw
+    guess[SOLUTION_LOADS] = np.vstack([guess["wheel"], guess["foot_normal"]]) * bw
     if s.pop_node is not None:
         k = s.pop_node
         guess.update(impact_guess(s, p, q[k], dq[k]))
