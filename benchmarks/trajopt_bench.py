@@ -74,16 +74,17 @@ def run_one(job: tuple[str, int | None, int, dict[str, str]]) -> dict:
 
 def table(rows: list[dict], nodes: int) -> str:
     lines = [
-        f"| manoeuvre (N = {nodes}) | solved | median wall [s] | max wall [s] | "
-        "median iterations | function evals / IPOPT rest [%] |",
-        "|---|---|---|---|---|---|",
+        f"| manoeuvre (N = {nodes}) | solved | optimised contact sequence | median wall [s] | "
+        "max wall [s] | median iterations | function evals / IPOPT rest [%] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for m in sorted({r["manoeuvre"] for r in rows}, key=MANOEUVRES.index):
         mine = [r for r in rows if r["manoeuvre"] == m]
         walls = [r["wall_time"] for r in mine]
         evals = sum(r["function_eval_time"] for r in mine) / max(sum(walls), 1e-9)
+        optimised = sum(r["solved"] and r["contact_sequence"] == "optimised" for r in mine)
         lines.append(
-            f"| {m} | {sum(r['solved'] for r in mine)}/{len(mine)} | "
+            f"| {m} | {sum(r['solved'] for r in mine)}/{len(mine)} | {optimised}/{len(mine)} | "
             f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
             f"{statistics.median(r['iterations'] for r in mine):.0f} | "
             f"{100 * evals:.0f} / {100 * (1 - evals):.0f} |"

@@ -14,7 +14,8 @@ from trajopt.formulation.settings import build_settings
 from trajopt.outputs import two_pass
 from trajopt.outputs.export import solution_reference
 from trajopt.solver.guess import initial_guess
-from trajopt.solver.solve import solve_cold
+from trajopt.solver.solve import resume, solve_cold
+from trajopt.solver.stages import DEFAULT_STAGES, SCHEDULED_STAGES, UNSCHEDULED_STAGES
 
 
 def _guess_with_loads(manoeuvre: str, **overrides):
@@ -109,3 +110,62 @@ def test_one_pass_when_the_setting_is_off(first_pass):
     params, settings, first = first_pass
     off = dataclasses.replace(settings, polish_foot_clearance=None)
     assert two_pass.second_pass(params, off, first, printer=None) is first
+
+
+def test_a_first_pass_cut_short_and_resumed_is_the_full_first_pass(first_pass):
+    params, settings, full = first_pass
+    assert len(full.stage_log) == len(DEFAULT_STAGES)  # its unscheduled stages ran
+    cut = solve_cold(params, settings, printer=None, stages=SCHEDULED_STAGES)
+    assert [e["scheduled"] for e in cut.stage_log] == [True] * len(SCHEDULED_STAGES)
+    assert cut.contact_sequence == "from the sketch (scheduled stages only)"
+    resumed = resume(cut, UNSCHEDULED_STAGES)
+    # the same stages, labels and iterations as one call with every stage
+    keys = ("stage", "iterations", "status", "attempt")
+    assert [[e[k] for k in keys] for e in resumed.stage_log] == [
+        [e[k] for k in keys] for e in full.stage_log
+    ]
+    assert resumed.iterations == full.iterations
+    assert resumed.contact_sequence == full.contact_sequence
+    for name, value in full.values.items():
+        np.testing.assert_array_equal(resumed.values[name], value, err_msg=name)
+    assert resumed.wall_time > cut.wall_time
+
+
+@pytest.mark.parametrize("outcome", ["not solved", "the schedule kept"])
+def test_a_second_pass_that_fails_or_keeps_the_schedule_is_solved_again_after_the_first_resumes(
+    first_pass, monkeypatch, outcome
+):
+    params, settings, solved_first = first_pass
+    first = dataclasses.replace(solved_first, stage_log=[{"stage": "1", "attempt": 1}])
+    kept = dataclasses.replace(
+        first, contact_sequence="from the sketch; kept", stage_log=[{"pass": 2}], wall_time=1e3
+    )
+    optimised = dataclasses.replace(first, contact_sequence="optimised")
+    calls = []
+
+    def second(params, settings, result, printer=None):
+        calls.append(result)
+        if len(calls) > 1:
+            return optimised
+        return first if outcome == "not solved" else kept
+
+    resumed = []
+    monkeypatch.setattr(two_pass, "second_pass", second)
+    monkeypatch.setattr(two_pass, "resume", lambda r, stages: resumed.append((r, stages)) or r)
+    out = two_pass.both_passes(params, settings, first, printer=None)
+    assert out is optimised and out.staged is None
+    assert len(calls) == 2 and resumed == [(first, UNSCHEDULED_STAGES)]
+    if outcome == "the schedule kept":  # the abandoned second pass is not lost
+        assert first.stage_log == [{"pass": 2}] and first.wall_time == 1e3
+    # an optimised second pass is kept at once
+    calls.clear(), resumed.clear()
+    monkeypatch.setattr(two_pass, "second_pass", lambda p, s, r, printer=None: optimised)
+    assert two_pass.both_passes(params, settings, first, printer=None) is optimised
+    assert not resumed
+    # without a second pass the first pass runs every stage, and nothing resumes
+    off = dataclasses.replace(settings, polish_foot_clearance=None)
+    assert two_pass.first_pass_stages(off) is DEFAULT_STAGES
+    monkeypatch.setattr(two_pass, "second_pass", lambda p, s, result, printer=None: result)
+    alone = dataclasses.replace(first)
+    assert two_pass.both_passes(params, off, alone, printer=None) is alone
+    assert not resumed

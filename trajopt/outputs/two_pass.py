@@ -7,8 +7,10 @@ optima the simulator tracks worse. Started from a solution instead, the
 clearance removes the grazing and keeps the motion
 (docs/physical_fidelity.md, "Two passes"). Under
 ``settings.polish_foot_clearance`` = C every solve here is two: the solve with
-the settings as given, then one warm-started from its reference with
-``foot_clearance`` = C.
+the settings as given, its scheduled stages only, then one warm-started from
+its reference with ``foot_clearance`` = C. Should that not solve, the first
+pass finishes its unscheduled stages and the second is tried again
+(:func:`both_passes`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from ollie_env.reference import ReferenceMotion
 from trajopt.formulation.schedule import READINGS
 from trajopt.formulation.settings import ProblemSettings
 from trajopt.outputs.export import solution_reference
-from trajopt.solver.solve import SolveResult, solve_cold, solve_warm
+from trajopt.solver.solve import SolveResult, resume, solve_cold, solve_warm
+from trajopt.solver.stages import DEFAULT_STAGES, SCHEDULED_STAGES, UNSCHEDULED_STAGES, Stage
 
 Printer = Callable[[str], None] | None
 
@@ -47,7 +50,8 @@ def second_pass(
         return result
     first = solution_reference(params, settings, result)
     polished = dataclasses.replace(settings, foot_clearance=clearance)
-    log = [dict(entry, **{"pass": 1}) for entry in result.stage_log]
+    # entries of an earlier, failed second pass keep their "pass": 2
+    log = [{"pass": 1, **entry} for entry in result.stage_log]
     wall, iterations = result.wall_time, result.iterations
     second = result
     for reading in READINGS:
@@ -68,15 +72,55 @@ def second_pass(
     return chosen
 
 
+def first_pass_stages(settings: ProblemSettings) -> tuple[Stage, ...]:
+    """The first pass's stages: the scheduled ones alone when a second pass follows.
+
+    The second pass starts its unscheduled stages from a point that keeps the
+    feet pressing or clear; the first pass's own unscheduled stages would be
+    solved again there (docs/physical_fidelity.md, "The first pass's
+    unscheduled stages"). Without a second pass, every stage.
+    """
+    return DEFAULT_STAGES if settings.polish_foot_clearance is None else SCHEDULED_STAGES
+
+
+def both_passes(
+    params: SkaterParams, settings: ProblemSettings, first: SolveResult, printer: Printer = print
+) -> SolveResult:
+    """The second pass after a first pass of :func:`first_pass_stages`.
+
+    Should the second pass, from a first pass that stopped after its scheduled
+    stages, not solve or not find a contact sequence of its own (it keeps the
+    schedule it read), the first pass runs its unscheduled stages
+    (:func:`trajopt.solver.solve.resume`) and the second pass is solved again
+    from there: the path every solve took before the first pass was cut
+    short, and its result.
+    """
+    result = second_pass(params, settings, first, printer)
+    cut_short = first_pass_stages(settings) is SCHEDULED_STAGES
+    wanting = result is first or result.contact_sequence != "optimised"
+    if wanting and cut_short and first.solved and first.staged is not None:
+        if printer:
+            printer("first pass: its unscheduled stages, then the second pass again")
+        # the abandoned second pass stays in the log and the time
+        first.stage_log, first.wall_time = result.stage_log, result.wall_time
+        first.iterations = result.iterations
+        first = resume(first, UNSCHEDULED_STAGES)
+        result = second_pass(params, settings, first, printer)
+    result.staged = None  # the compiled problems are not needed past here
+    return result
+
+
 def solve_cold_two_pass(
     params: SkaterParams,
     settings: ProblemSettings,
     seed: int | None = None,
     printer: Printer = print,
 ) -> SolveResult:
-    """:func:`trajopt.solver.solve.solve_cold`, then :func:`second_pass`."""
-    result = solve_cold(params, settings, seed=seed, printer=printer)
-    return second_pass(params, settings, result, printer)
+    """:func:`trajopt.solver.solve.solve_cold` (:func:`first_pass_stages`), then
+    :func:`both_passes`."""
+    stages = first_pass_stages(settings)
+    result = solve_cold(params, settings, seed=seed, printer=printer, stages=stages)
+    return both_passes(params, settings, result, printer)
 
 
 def solve_warm_two_pass(
@@ -85,6 +129,8 @@ def solve_warm_two_pass(
     reference: ReferenceMotion,
     printer: Printer = print,
 ) -> SolveResult:
-    """:func:`trajopt.solver.solve.solve_warm`, then :func:`second_pass`."""
-    result = solve_warm(params, settings, reference, printer=printer)
-    return second_pass(params, settings, result, printer)
+    """:func:`trajopt.solver.solve.solve_warm` (:func:`first_pass_stages`), then
+    :func:`both_passes`."""
+    stages = first_pass_stages(settings)
+    result = solve_warm(params, settings, reference, printer=printer, stages=stages)
+    return both_passes(params, settings, result, printer)

@@ -63,6 +63,8 @@ class SolveResult:
     stage_log: list[dict] = field(default_factory=list)
     extras: dict[str, float] = field(default_factory=dict)
     contact_sequence: str = "optimised"
+    #: the solve's stages and their state, to run more of them (:func:`resume`)
+    staged: StagedSolve | None = field(default=None, repr=False, compare=False)
 
     @property
     def params(self) -> SkaterParams:
@@ -120,6 +122,8 @@ class StagedSolve:
         self.best: tuple[np.ndarray, dict, bool] | None = None
         self.scheduled_end: np.ndarray | None = None
         self.stage_log: list[dict] = []
+        self.last_stats: dict = {}
+        self.stages_run = 0  # how many stages, over every call of run
         self.iterations = 0
         self.timing: dict[str, float] = {}
 
@@ -186,6 +190,7 @@ class StagedSolve:
             status = f"Diverged (J_P above {stage.abort_jp:g}; stage abandoned)"
         log = {
             "stage": label,
+            "scheduled": stage.scheduled,
             "status": status,
             "iterations": stats["iter_count"],
             "J_P": jp,
@@ -228,15 +233,19 @@ class StagedSolve:
         else:
             self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
 
-    def run(self, stages: tuple[Stage, ...]) -> tuple[np.ndarray, dict, bool]:
+    def run(self, stages: tuple[Stage, ...], first_index: int = 0) -> tuple[np.ndarray, dict, bool]:
         """Every stage in turn; the point to report, its stats, and whether
-        the contact sequence is the optimiser's own (an unscheduled stage)."""
-        stats: dict = {}
-        for index, stage in enumerate(stages):
+        the contact sequence is the optimiser's own (an unscheduled stage).
+
+        ``first_index``: the first stage's index (labels and warm starts), for
+        stages that continue an earlier call.
+        """
+        stats: dict = self.last_stats
+        for index, stage in enumerate(stages, start=first_index):
             if stage.skip_if_solved and self.best is not None and self.best[2]:
                 continue
             outcome = self.run_stage(index, stage)
-            stats = outcome.stats
+            stats = self.last_stats = outcome.stats
             self.advance(stage, outcome)
         if self.best is not None:
             return self.best
@@ -283,7 +292,36 @@ def solve(
             f"{run.full.prob.constraints.size} constraints"
         )
     x, stats, free_contacts = run.run(stages)
-    return _result(run, x, stats, free_contacts, time.perf_counter() - start)
+    run.stages_run = len(stages)
+    result = _result(run, x, stats, free_contacts, time.perf_counter() - start)
+    result.staged = run
+    return result
+
+
+def resume(result: SolveResult, stages: tuple[Stage, ...]) -> SolveResult:
+    """Run more ``stages`` on the solve that gave ``result``, from where it stopped.
+
+    The stages continue the same compiled problem, its schedule and its best
+    solved point (:meth:`StagedSolve.advance`), as if they had been part of the
+    first call. The returned result's ``stage_log``, ``iterations`` and
+    ``wall_time`` are ``result``'s and the new stages' together; a retry
+    ladder's attempt and sketch shift carry over to the new entries.
+    """
+    run = result.staged
+    if run is None:
+        raise ValueError("resume needs the result of a staged solve (result.staged)")
+    start = time.perf_counter()
+    logged, iterations = len(run.stage_log), run.iterations
+    x, stats, free_contacts = run.run(stages, first_index=run.stages_run)
+    run.stages_run += len(stages)
+    resumed = _result(run, x, stats, free_contacts, 0.0)
+    ladder = [e for e in result.stage_log if "attempt" in e]
+    carried = {k: ladder[-1][k] for k in ("attempt", "sketch_shift")} if ladder else {}
+    resumed.stage_log = [*result.stage_log, *({**carried, **e} for e in run.stage_log[logged:])]
+    resumed.iterations = result.iterations + run.iterations - iterations
+    resumed.wall_time = result.wall_time + time.perf_counter() - start
+    resumed.staged = run
+    return resumed
 
 
 def _result(
@@ -312,9 +350,12 @@ def _result(
         if expr.numel() == 1
     }
     origin = "the warm start" if SOLUTION_LOADS in run.schedule_guess else "the sketch"
-    sequence = (
-        "optimised" if free_contacts else f"from {origin} (unscheduled stage did not improve on it)"
-    )
+    if free_contacts:
+        sequence = "optimised"
+    elif any(not stage["scheduled"] for stage in run.stage_log):
+        sequence = f"from {origin} (unscheduled stage did not improve on it)"
+    else:
+        sequence = f"from {origin} (scheduled stages only)"
     effort = jf + jt + jc + jr + js
     total = (
         settings.height_effort_weight * effort - jh if settings.objective == "height" else effort
@@ -352,6 +393,7 @@ def solve_warm(
     reference,
     printer: Callable[[str], None] | None = print,
     schedule_reading: str = "gaps",
+    stages: tuple[Stage, ...] = DEFAULT_STAGES,
 ) -> SolveResult:
     """The staged solve from an earlier solution (a ReferenceMotion): its
     trajectory resampled as the guess, its contact schedule read off it
@@ -362,6 +404,7 @@ def solve_warm(
         params,
         settings,
         guess=guess_from_reference(reference, params, settings),
+        stages=stages,
         printer=printer,
         schedule_reading=schedule_reading,
     )
@@ -379,6 +422,7 @@ def solve_cold(
     seed: int | None = None,
     shifts: tuple[int, ...] = RETRY_SHIFTS,
     printer: Callable[[str], None] | None = print,
+    stages: tuple[Stage, ...] = DEFAULT_STAGES,
 ) -> SolveResult:
     """Cold start with the retry ladder: the first attempt that solves wins.
 
@@ -400,7 +444,9 @@ def solve_cold(
         # the schedule comes from the unperturbed sketch (the plan of the
         # manoeuvre); a seed perturbs only the starting point
         nominal = guess if seed is None else initial_guess(params, settings, shift=shift)
-        result = solve(params, settings, guess=guess, printer=printer, schedule_guess=nominal)
+        result = solve(
+            params, settings, guess=guess, stages=stages, printer=printer, schedule_guess=nominal
+        )
         for entry in result.stage_log:
             log.append({"attempt": attempt + 1, "sketch_shift": shift, **entry})
         if best is None or result.solved or result.objective["J_P"] < best.objective["J_P"]:

@@ -53,6 +53,15 @@ DEFAULT_STAGES = (
 )
 
 
+#: a first pass that a second pass follows (:mod:`trajopt.outputs.two_pass`)
+#: stops after the scheduled stages: the second pass runs the unscheduled ones
+#: from its own, better point, and in the benchmark the first pass's
+#: unscheduled stages mostly diverged (docs/physical_fidelity.md, "The first
+#: pass's unscheduled stages")
+SCHEDULED_STAGES = tuple(stage for stage in DEFAULT_STAGES if stage.scheduled)
+UNSCHEDULED_STAGES = tuple(stage for stage in DEFAULT_STAGES if not stage.scheduled)
+
+
 def stage_mode(stage: Stage) -> str:
     """The problem variant a stage solves: "smooth", "coulomb" or "unscheduled"."""
     if not stage.scheduled:

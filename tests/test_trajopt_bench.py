@@ -1,0 +1,42 @@
+"""benchmarks/trajopt_bench.py: its table counts what each manoeuvre's solves did."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location(
+    "trajopt_bench", ROOT / "benchmarks/trajopt_bench.py"
+)
+bench = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
+
+
+def _row(manoeuvre: str, solved: bool, sequence: str, wall: float) -> dict:
+    return {
+        "manoeuvre": manoeuvre,
+        "solved": solved,
+        "contact_sequence": sequence,
+        "wall_time": wall,
+        "function_eval_time": wall / 4,
+        "iterations": 100,
+    }
+
+
+def test_the_table_counts_solved_and_optimised_solves_per_manoeuvre():
+    rows = [
+        _row("SO", True, "optimised", 10.0),
+        _row("SO", True, "from the sketch (scheduled stages only); kept by the second pass", 30.0),
+        _row("SO", False, "optimised", 50.0),
+        _row("OD", True, "optimised", 5.0),
+    ]
+    lines = bench.table(rows, 60).splitlines()
+    assert "optimised contact sequence" in lines[0]
+    so = next(line for line in lines if line.startswith("| SO "))
+    od = next(line for line in lines if line.startswith("| OD "))
+    assert so.split("|")[2:5] == [" 2/3 ", " 1/3 ", " 30.0 "]
+    assert od.split("|")[2:4] == [" 1/1 ", " 1/1 "]
+    # a solve that failed is not counted as optimised, whatever its label
+    # manoeuvres in the toolkit's order, whatever order the rows came in
+    assert lines.index(so) < lines.index(od)
