@@ -132,8 +132,9 @@ def test_a_first_pass_cut_short_and_resumed_is_the_full_first_pass(first_pass):
 
 
 @pytest.mark.parametrize("outcome", ["not solved", "the schedule kept"])
-def test_a_second_pass_that_fails_or_keeps_the_schedule_is_solved_again_after_the_first_resumes(
-    first_pass, monkeypatch, outcome
+@pytest.mark.parametrize("first_pass_after", ["optimised", "unchanged"])
+def test_a_second_pass_that_fails_or_keeps_the_schedule_resumes_the_first(
+    first_pass, monkeypatch, outcome, first_pass_after
 ):
     params, settings, solved_first = first_pass
     first = dataclasses.replace(solved_first, stage_log=[{"stage": "1", "attempt": 1}])
@@ -141,7 +142,9 @@ def test_a_second_pass_that_fails_or_keeps_the_schedule_is_solved_again_after_th
         first, contact_sequence="from the sketch; kept", stage_log=[{"pass": 2}], wall_time=1e3
     )
     optimised = dataclasses.replace(first, contact_sequence="optimised")
-    calls = []
+    sequence = "optimised" if first_pass_after == "optimised" else "from the sketch (...)"
+    resumed = dataclasses.replace(first, contact_sequence=sequence, stage_log=[{"r": 1}])
+    calls, resumes = [], []
 
     def second(params, settings, result, printer=None):
         calls.append(result)
@@ -149,23 +152,37 @@ def test_a_second_pass_that_fails_or_keeps_the_schedule_is_solved_again_after_th
             return optimised
         return first if outcome == "not solved" else kept
 
-    resumed = []
+    def resume(result, stages):
+        resumes.append((result, stages))
+        return resumed
+
     monkeypatch.setattr(two_pass, "second_pass", second)
-    monkeypatch.setattr(two_pass, "resume", lambda r, stages: resumed.append((r, stages)) or r)
+    monkeypatch.setattr(two_pass, "resume", resume)
     out = two_pass.both_passes(params, settings, first, printer=None)
-    assert out is optimised and out.staged is None
-    assert len(calls) == 2 and resumed == [(first, UNSCHEDULED_STAGES)]
+    assert resumes == [(first, UNSCHEDULED_STAGES)] and out.staged is None
     if outcome == "the schedule kept":  # the abandoned second pass is not lost
         assert first.stage_log == [{"pass": 2}] and first.wall_time == 1e3
-    # an optimised second pass is kept at once
-    calls.clear(), resumed.clear()
+    if first_pass_after == "optimised":  # the second pass again, from there
+        assert out is optimised and calls[1] is resumed
+    elif outcome == "not solved":  # it would not solve again: the first pass stands
+        assert out is resumed and len(calls) == 1
+    else:  # it would start where it did: its result stands, with the whole log
+        assert out is kept and len(calls) == 1
+        assert out.contact_sequence == "from the sketch (...); kept by the second pass"
+        assert out.stage_log == [{"r": 1}]
+
+
+def test_an_optimised_second_pass_stands_and_one_pass_runs_every_stage(first_pass, monkeypatch):
+    params, settings, first = first_pass
+    optimised = dataclasses.replace(first, contact_sequence="optimised")
+    resumes = []
+    monkeypatch.setattr(two_pass, "resume", lambda result, stages: resumes.append(result))
     monkeypatch.setattr(two_pass, "second_pass", lambda p, s, r, printer=None: optimised)
     assert two_pass.both_passes(params, settings, first, printer=None) is optimised
-    assert not resumed
     # without a second pass the first pass runs every stage, and nothing resumes
     off = dataclasses.replace(settings, polish_foot_clearance=None)
     assert two_pass.first_pass_stages(off) is DEFAULT_STAGES
     monkeypatch.setattr(two_pass, "second_pass", lambda p, s, result, printer=None: result)
     alone = dataclasses.replace(first)
     assert two_pass.both_passes(params, off, alone, printer=None) is alone
-    assert not resumed
+    assert not resumes

@@ -98,14 +98,27 @@ def both_passes(
     result = second_pass(params, settings, first, printer)
     cut_short = first_pass_stages(settings) is SCHEDULED_STAGES
     wanting = result is first or result.contact_sequence != "optimised"
-    if wanting and cut_short and first.solved and first.staged is not None:
+    if not (wanting and cut_short and first.solved and first.staged is not None):
+        result.staged = None  # the compiled problems are not needed past here
+        return result
+    if printer:
+        printer("first pass: its unscheduled stages")
+    # the abandoned second pass stays in the log and the time
+    first.stage_log, first.wall_time = result.stage_log, result.wall_time
+    first.iterations = result.iterations
+    resumed = resume(first, UNSCHEDULED_STAGES)
+    if resumed.contact_sequence == "optimised":
         if printer:
-            printer("first pass: its unscheduled stages, then the second pass again")
-        # the abandoned second pass stays in the log and the time
-        first.stage_log, first.wall_time = result.stage_log, result.wall_time
-        first.iterations = result.iterations
-        first = resume(first, UNSCHEDULED_STAGES)
-        result = second_pass(params, settings, first, printer)
+            printer("first pass: its own contact sequence; the second pass again")
+        result = second_pass(params, settings, resumed, printer)
+    elif result is first:  # the second pass did not solve, nor would it again
+        result = resumed
+    else:
+        # the first pass ends where it was: a second pass from there would
+        # repeat the one that kept its schedule, which stands
+        result.contact_sequence = f"{resumed.contact_sequence}; kept by the second pass"
+        result.stage_log, result.wall_time = resumed.stage_log, resumed.wall_time
+        result.iterations = resumed.iterations
     result.staged = None  # the compiled problems are not needed past here
     return result
 
