@@ -82,7 +82,8 @@ def table(rows: list[dict], nodes: int) -> str:
         mine = [r for r in rows if r["manoeuvre"] == m]
         walls = [r["wall_time"] for r in mine]
         evals = sum(r["function_eval_time"] for r in mine) / max(sum(walls), 1e-9)
-        optimised = sum(r["solved"] and r["contact_sequence"] == "optimised" for r in mine)
+        # "optimised; kept by the second pass": the first pass's own sequence
+        optimised = sum(r["solved"] and r["contact_sequence"].startswith("optimised") for r in mine)
         lines.append(
             f"| {m} | {sum(r['solved'] for r in mine)}/{len(mine)} | {optimised}/{len(mine)} | "
             f"{statistics.median(walls):.1f} | {max(walls):.1f} | "

@@ -93,7 +93,7 @@ def solve_calls(monkeypatch):
     """Replace ``solve`` with a failing fake; the list collects each call's arguments."""
     calls = []
 
-    def fake_solve(params, settings, guess, printer, schedule_guess):
+    def fake_solve(params, settings, guess, printer, schedule_guess, stages):
         calls.append((settings.manoeuvre, guess, schedule_guess))
         return _Failed()
 

@@ -29,7 +29,7 @@ def test_the_table_counts_solved_and_optimised_solves_per_manoeuvre():
         _row("SO", True, "optimised", 10.0),
         _row("SO", True, "from the sketch (scheduled stages only); kept by the second pass", 30.0),
         _row("SO", False, "optimised", 50.0),
-        _row("OD", True, "optimised", 5.0),
+        _row("OD", True, "optimised; kept by the second pass", 5.0),
     ]
     lines = bench.table(rows, 60).splitlines()
     assert "optimised contact sequence" in lines[0]
