@@ -195,3 +195,40 @@ def test_a_linear_learning_rate_schedule_from_the_yaml():
     for bad in ({"linear": [3e-4]}, {"cosine": [1, 0]}, {"linear": [-1, 0]}):
         with pytest.raises(ConfigError, match="learning_rate"):
             ppo_kwargs({"ppo": {"learning_rate": bad}})
+
+
+def test_a_save_stopped_midway_leaves_no_partial_file_and_keeps_the_last_whole_one(tmp_path):
+    from training.callbacks import save_atomically
+
+    class Normaliser:
+        def save(self, path):
+            Path(path).write_bytes(b"stats")
+
+    class Model:
+        def __init__(self, stop: bool):
+            self.stop = stop
+
+        def save(self, path):
+            Path(path).write_bytes(b"PK half a zip")
+            if self.stop:  # Ctrl-C while the zip is written
+                raise KeyboardInterrupt
+
+    model_path, stats_path = tmp_path / "ppo_128_steps.zip", tmp_path / "ppo_vn_128_steps.pkl"
+    save_atomically(Model(stop=False), Normaliser(), model_path, stats_path)
+    assert model_path.read_bytes() == b"PK half a zip" and stats_path.read_bytes() == b"stats"
+    later = tmp_path / "ppo_256_steps.zip"
+    with pytest.raises(KeyboardInterrupt):
+        save_atomically(Model(stop=True), None, later, None)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [model_path.name, stats_path.name]
+    with pytest.raises(KeyboardInterrupt):  # over an existing file: the old one stays
+        save_atomically(Model(stop=True), None, model_path, None)
+    assert model_path.read_bytes() == b"PK half a zip"
+
+
+def test_checkpoints_are_whole_zips_with_their_normalisers(trained_run):
+    checkpoints = sorted((trained_run / "checkpoints").glob("*_steps.zip"))
+    assert checkpoints
+    for path in checkpoints:
+        assert PPO.load(path, device="cpu").num_timesteps > 0
+        assert normaliser_path_for(path).is_file()
+    assert not [p for p in (trained_run / "checkpoints").iterdir() if p.name.startswith(".")]

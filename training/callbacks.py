@@ -1,4 +1,5 @@
-"""Evaluation during training: keep the best model by ollie success, then by return."""
+"""Callbacks during training: checkpoints written atomically, and evaluations
+that keep the best model by ollie success, then by return."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+from ollie_env.atomic import atomic_path
 
 from .artifacts import BEST_MODEL, BEST_NORMALISER, EVAL_LOG
 from .evaluation import run_episode, summarise
@@ -23,6 +26,38 @@ LOG_FIELDS = (
     "return_mean",
     "length_mean",
 )
+
+
+def save_atomically(model, normaliser, model_path: Path, normaliser_path: Path | None) -> None:
+    """Save ``model`` (a zip) and ``normaliser`` (a VecNormalize or None), each atomically.
+
+    The normaliser first: where a model file exists, so does its normaliser.
+    A stop mid-write (Ctrl-C) leaves no partial file behind.
+    """
+    if normaliser is not None and normaliser_path is not None:
+        with atomic_path(normaliser_path) as tmp:
+            normaliser.save(str(tmp))
+    with atomic_path(model_path) as tmp:
+        model.save(tmp)
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's checkpoints (``ppo_N_steps.zip`` and its VecNormalize), written atomically.
+
+    A run stopped while a checkpoint is written keeps its earlier checkpoints,
+    and the latest file on disk is always a whole one to ``--resume`` from.
+    """
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            normaliser = self.model.get_vec_normalize_env() if self.save_vecnormalize else None
+            save_atomically(
+                self.model,
+                normaliser,
+                Path(self._checkpoint_path(extension="zip")),
+                Path(self._checkpoint_path("vecnormalize_", extension="pkl")),
+            )
+        return True
 
 
 class SuccessEvalCallback(BaseCallback):
@@ -87,9 +122,9 @@ class SuccessEvalCallback(BaseCallback):
         improved = self.best is None or score > self.best
         if improved:
             self.best = score
-            self.model.save(self.out / BEST_MODEL)
-            if normaliser is not None:
-                normaliser.save(str(self.out / BEST_NORMALISER))
+            save_atomically(
+                self.model, normaliser, self.out / BEST_MODEL, self.out / BEST_NORMALISER
+            )
         if self.verbose:
             print(
                 f"[eval] {self.num_timesteps:>9d} steps  success {summary['success_rate']:.0%}  "

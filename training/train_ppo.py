@@ -100,10 +100,10 @@ def make_training_env(config: dict[str, Any], seed: int, dummy: bool):
 def train(args: argparse.Namespace) -> Path:
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import SuccessEvalCallback
+    from .callbacks import AtomicCheckpointCallback, SuccessEvalCallback, save_atomically
 
     config = resolve_config(args)
     out: Path = args.out
@@ -154,7 +154,7 @@ def train(args: argparse.Namespace) -> Path:
     n_envs = int(run["n_envs"])
     callbacks = CallbackList(
         [
-            CheckpointCallback(
+            AtomicCheckpointCallback(
                 save_freq=max(1, int(run["checkpoint_freq"]) // n_envs),
                 save_path=str(out / CHECKPOINTS),
                 name_prefix="ppo",
@@ -194,8 +194,7 @@ def train(args: argparse.Namespace) -> Path:
             file=sys.stderr,
         )
         raise
-    model.save(out / FINAL_MODEL)
-    venv.save(str(out / FINAL_NORMALISER))
+    save_atomically(model, venv, out / FINAL_MODEL, out / FINAL_NORMALISER)
     venv.close()
     wall = time.perf_counter() - start
     with (out / TRAINING_TIME).open("a") as f:
