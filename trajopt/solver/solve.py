@@ -233,14 +233,14 @@ class StagedSolve:
         else:
             self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
 
-    def run(self, stages: tuple[Stage, ...], first_index: int = 0) -> tuple[np.ndarray, dict, bool]:
+    def run(self, stages: tuple[Stage, ...]) -> tuple[np.ndarray, dict, bool]:
         """Every stage in turn; the point to report, its stats, and whether
         the contact sequence is the optimiser's own (an unscheduled stage).
 
-        ``first_index``: the first stage's index (labels and warm starts), for
-        stages that continue an earlier call.
+        Stages of a later call continue the numbering (labels, warm starts).
         """
         stats: dict = self.last_stats
+        first_index, self.stages_run = self.stages_run, self.stages_run + len(stages)
         for index, stage in enumerate(stages, start=first_index):
             if stage.skip_if_solved and self.best is not None and self.best[2]:
                 continue
@@ -292,7 +292,6 @@ def solve(
             f"{run.full.prob.constraints.size} constraints"
         )
     x, stats, free_contacts = run.run(stages)
-    run.stages_run = len(stages)
     result = _result(run, x, stats, free_contacts, time.perf_counter() - start)
     result.staged = run
     return result
@@ -312,8 +311,7 @@ def resume(result: SolveResult, stages: tuple[Stage, ...]) -> SolveResult:
         raise ValueError("resume needs the result of a staged solve (result.staged)")
     start = time.perf_counter()
     logged, iterations = len(run.stage_log), run.iterations
-    x, stats, free_contacts = run.run(stages, first_index=run.stages_run)
-    run.stages_run += len(stages)
+    x, stats, free_contacts = run.run(stages)
     resumed = _result(run, x, stats, free_contacts, 0.0)
     ladder = [e for e in result.stage_log if "attempt" in e]
     carried = {k: ladder[-1][k] for k in ("attempt", "sketch_shift")} if ladder else {}
