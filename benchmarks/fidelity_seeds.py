@@ -48,6 +48,7 @@ from trajopt.outputs.check import (  # noqa: E402
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
+from trajopt.solver.result import is_optimised  # noqa: E402
 
 
 def parse_variant(text: str) -> tuple[str, dict[str, str]]:
@@ -112,21 +113,24 @@ def table(manoeuvre: str, rows: list[dict], labels: list[str]) -> str:
     lines = [
         f"| {manoeuvre} variant | solved | tracks (RMS <= {BOARD_RMS_TARGET * 100:g} cm, "
         f"events <= {EVENT_TARGET:g}, ollie) | ollie succeeds | median board RMS | "
-        "median one step p90 / max [m/s] | median take-off / landing [BW] |",
-        "|---|---|---|---|---|---|---|",
+        "median one step p90 / max [m/s] | median take-off / landing [BW] | "
+        "optimised contact sequence | median wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for label in labels:
         mine = [r for r in rows if r["variant"] == label]
         ok = [r for r in mine if r["solved"]]
         if not ok:
-            lines.append(f"| {label or 'defaults'} | 0/{len(mine)} | | | | | |")
+            lines.append(f"| {label or 'defaults'} | 0/{len(mine)} | | | | | | | |")
             continue
         lines.append(
             f"| {label or 'defaults'} | {len(ok)}/{len(mine)} | "
             f"{sum(r['tracks'] for r in ok)}/{len(ok)} | {sum(r['ollie'] for r in ok)}/{len(ok)} | "
             f"{100 * _median(ok, 'board_rms'):.1f} cm | "
             f"{_median(ok, 'one_step_p90'):.2f} / {_median(ok, 'one_step_max'):.2f} | "
-            f"{_median(ok, 'takeoff_bw'):.2f} / {_median(ok, 'landing_bw'):.2f} |"
+            f"{_median(ok, 'takeoff_bw'):.2f} / {_median(ok, 'landing_bw'):.2f} | "
+            f"{sum(is_optimised(r['contact_sequence']) for r in ok)}/{len(ok)} | "
+            f"{_median(ok, 'wall_time'):.0f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -42,6 +42,9 @@ def test_one_solve_is_measured_like_the_check(tmp_path):
     assert row["solved"] and row["ollie"]
     assert 0 < row["board_rms"] < 0.03 and row["one_step_max"] < 1.0
     assert "| d | 1/1 | 1/1 | 1/1 |" in out.read_text()
+    # OD's default solve ends with its own contact sequence: the table counts it
+    assert row["contact_sequence"] == "optimised"
+    assert out.read_text().splitlines()[-1].split("|")[8].strip() == "1/1"
 
 
 def test_a_bad_variant_fails_before_any_solve(tmp_path):

@@ -101,6 +101,12 @@ class ProblemSettings:
     #: set to this [m] (None: one pass); the second pass is the one returned
     #: when it solves (trajopt.outputs.two_pass; the CLI, studies and benchmarks)
     polish_foot_clearance: float | None = 0.005
+    #: should no unscheduled stage converge, solve the scheduled problem again
+    #: under the contacts of the best complementary, feasible iterate they
+    #: passed, and keep it when it solves with a lower objective (an
+    #: optimised contact sequence more often, but motions the simulator
+    #: tracks worse: docs/physical_fidelity.md, "Harvesting")
+    polish_harvest: bool = False
     #: weight of J_S, each wheel's and foot's load times its normal velocity
     #: squared at the end of the load's step, over time [per BW (m/s)^2 s].
     #: Under the trapezoid rule a closed contact can ring (gap 0 at every node

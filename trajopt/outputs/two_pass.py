@@ -23,6 +23,7 @@ from ollie_env.reference import ReferenceMotion
 from trajopt.formulation.schedule import READINGS
 from trajopt.formulation.settings import ProblemSettings
 from trajopt.outputs.export import solution_reference
+from trajopt.solver.result import is_optimised
 from trajopt.solver.solve import SolveResult, resume, solve_cold, solve_warm
 from trajopt.solver.stages import DEFAULT_STAGES, SCHEDULED_STAGES, UNSCHEDULED_STAGES, Stage
 
@@ -63,7 +64,7 @@ def second_pass(
         if second.solved:
             break
     chosen = second if second.solved else result
-    if chosen is second and second.contact_sequence != "optimised":
+    if chosen is second and not is_optimised(second.contact_sequence):
         # the second pass kept the schedule it read off the first solution
         chosen.contact_sequence = f"{result.contact_sequence}; kept by the second pass"
     if printer and not second.solved:
@@ -97,7 +98,7 @@ def both_passes(
     """
     result = second_pass(params, settings, first, printer)
     cut_short = first_pass_stages(settings) is SCHEDULED_STAGES
-    wanting = result is first or result.contact_sequence != "optimised"
+    wanting = result is first or not is_optimised(result.contact_sequence)
     if not (wanting and cut_short and first.solved and first.staged is not None):
         result.staged = None  # the compiled problems are not needed past here
         return result
@@ -107,7 +108,7 @@ def both_passes(
     first.stage_log, first.wall_time = result.stage_log, result.wall_time
     first.iterations = result.iterations
     resumed = resume(first, UNSCHEDULED_STAGES)
-    if resumed.contact_sequence == "optimised":
+    if is_optimised(resumed.contact_sequence):
         if printer:
             printer("first pass: its own contact sequence; the second pass again")
         result = second_pass(params, settings, resumed, printer)

@@ -24,7 +24,16 @@ from trajopt.solver.interrupt import STOP
 class Progress(ca.Callback):
     """IPOPT iteration callback: prints iteration, objective, violation and J_P
     every ``every`` iterations (with a printer), and stops IPOPT once J_P exceeds
-    ``abort_jp``."""
+    ``abort_jp``.
+
+    Where J_P is watched (``abort_jp`` finite), it also keeps the iterate with
+    the lowest objective among those that are complementary (J_P below
+    ``harvest_jp``) and feasible (no constraint violated by more than
+    ``harvest_violation``), ranked by ``merit`` (default: IPOPT's objective):
+    :attr:`harvest`. An unscheduled stage that then
+    diverges may have passed a better contact sequence on its way
+    (:meth:`trajopt.solver.solve.StagedSolve.polish`).
+    """
 
     def __init__(
         self,
@@ -38,15 +47,22 @@ class Progress(ca.Callback):
         printer: Callable[[str], None] | None,
         every: int,
         abort_jp: float = float("inf"),
+        harvest_jp: float = 0.0,
+        harvest_violation: float = 0.0,
+        merit: ca.Function | None = None,
     ):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_ = nx, ng, np_
         self.jp, self.lbg, self.ubg = jp, lbg, ubg
         self.printer, self.every, self.abort_jp = printer, every, abort_jp
+        self.harvest_jp, self.harvest_violation = harvest_jp, harvest_violation
+        self.merit = merit  # ranks the harvest (default: IPOPT's objective)
         self.iteration = 0
         self.aborted = False
         self.peak_jp = 0.0  # the largest J_P seen (where it is watched)
         self.seen_jp = False  # whether J_P was evaluated at all
+        #: the best complementary, feasible iterate seen where J_P is watched
+        self.harvest: Harvest | None = None
         self.label = ""
         self.construct(name, {})
 
@@ -88,9 +104,11 @@ class Progress(ca.Callback):
             self.seen_jp = True
             if watch and jp > self.abort_jp:
                 self.aborted, stop = True, 1
+            g = np.asarray(d["g"]).ravel()
+            viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
+            if watch and not stop:
+                self._consider(d, jp, viol)
             if report or stop:
-                g = np.asarray(d["g"]).ravel()
-                viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
                 if self.printer is not None:
                     self.printer(
                         f"  {self.label} iter {self.iteration:5d}  objective "
@@ -99,6 +117,27 @@ class Progress(ca.Callback):
                     )
         self.iteration += 1
         return [stop]
+
+    def _consider(self, d: dict, jp: float, viol: float) -> None:
+        """Keep this iterate if it is complementary, feasible and the best so far."""
+        if jp >= self.harvest_jp or viol > self.harvest_violation:
+            return
+        f = float(d["f"]) if self.merit is None else float(self.merit(d["x"]))
+        if self.harvest is None or f < self.harvest.objective:
+            x = np.asarray(d["x"]).ravel().copy()
+            self.harvest = Harvest(x, f, jp, float(viol), self.iteration)
+
+
+@dataclass(frozen=True)
+class Harvest:
+    """An iterate an IPOPT run passed: its point, objective, J_P, largest
+    constraint violation and iteration."""
+
+    x: np.ndarray
+    objective: float
+    jp: float
+    violation: float
+    iteration: int
 
 
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
@@ -119,6 +158,7 @@ class CompiledNLP:
     nlp: dict
     function: ca.Function  # (x, p) -> (f, g), the SX expressions of ``nlp``
     jp: ca.Function
+    merit: ca.Function | None = None  # x -> the objective without the penalty
     derivatives: dict[str, ca.Function] = field(default_factory=dict)
     _call: dict | None = field(default=None, repr=False)
     _last: ca.Function | None = field(default=None, repr=False)
@@ -182,16 +222,21 @@ class Bounds:
         return cls(V.lower(), V.upper(), C.lower(), C.upper())
 
 
-def objective_expression(prob: OllieProblem) -> ca.MX:
-    """What IPOPT minimises: the effort (``J_F + J_tau + J_C + J_R + J_S``) plus the
-    complementarity penalty, or, under the height objective, minus the lower
-    wheel's peak height [m] plus the effort weighted by
-    ``height_effort_weight`` and the penalty."""
+def merit_expression(prob: OllieProblem) -> ca.MX:
+    """The objective without the complementarity penalty: the effort
+    (``J_F + J_tau + J_C + J_R + J_S``), or, under the height objective, minus
+    the lower wheel's peak height [m] plus the effort weighted by
+    ``height_effort_weight``. It compares points of different stages."""
     parts = prob.objective_parts
     effort = parts["J_F"] + parts["J_tau"] + parts["J_C"] + parts["J_R"] + parts["J_S"]
     if prob.settings.objective == "height":
-        return prob.settings.height_effort_weight * effort - parts["J_H"] + parts["penalty"]
-    return effort + parts["penalty"]
+        return prob.settings.height_effort_weight * effort - parts["J_H"]
+    return effort
+
+
+def objective_expression(prob: OllieProblem) -> ca.MX:
+    """What IPOPT minimises: :func:`merit_expression` plus the complementarity penalty."""
+    return merit_expression(prob) + prob.objective_parts["penalty"]
 
 
 def compile_problem(prob: OllieProblem) -> CompiledNLP:
@@ -206,7 +251,8 @@ def compile_problem(prob: OllieProblem) -> CompiledNLP:
     fs, gs = expanded(xs, ps)
     nlp = {"x": xs, "f": fs, "g": gs, "p": ps}
     jp = ca.Function("J_P", [x], [parts["J_P"]])
-    return CompiledNLP(prob, nlp, ca.Function("nlp", [xs, ps], [fs, gs]), jp)
+    merit = ca.Function("merit", [x], [merit_expression(prob)])
+    return CompiledNLP(prob, nlp, ca.Function("nlp", [xs, ps], [fs, gs]), jp, merit)
 
 
 def scheduled_bounds(full: OllieProblem, schedule: ContactSchedule) -> Bounds:

@@ -13,20 +13,29 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ollie_env.model import SkaterParams
-from trajopt.formulation.problem import OllieProblem, transcribe
+from trajopt.formulation.problem import transcribe
 from trajopt.formulation.schedule import SOLUTION_LOADS, ContactSchedule, schedule_from_guess
 from trajopt.formulation.settings import ProblemSettings
 from trajopt.solver.guess import initial_guess
 from trajopt.solver.interrupt import STOP
-from trajopt.solver.nlp import Bounds, Progress, compile_problem, resplit, scheduled_bounds
+from trajopt.solver.nlp import (
+    Bounds,
+    Harvest,
+    Progress,
+    compile_problem,
+    resplit,
+    scheduled_bounds,
+)
+from trajopt.solver.result import SolveResult, result_of, sequence_label
 from trajopt.solver.stages import (
     COMPLEMENTARITY_TOL,
+    CONSTRAINT_TOL,
+    COULOMB_STAGE,
     DEFAULT_STAGES,
     Stage,
     ipopt_options,
@@ -46,38 +55,6 @@ __all__ = [
 
 
 @dataclass
-class SolveResult:
-    """Outcome of a solve: the variables by block and the solver's statistics."""
-
-    problem: OllieProblem
-    values: dict[str, np.ndarray]
-    success: bool
-    status: str
-    iterations: int
-    wall_time: float
-    objective: dict[str, float]
-    max_complementarity: float
-    max_violation: float
-    worst_violations: list[tuple[str, int, int, float]]
-    timing: dict[str, float] = field(default_factory=dict)
-    stage_log: list[dict] = field(default_factory=list)
-    extras: dict[str, float] = field(default_factory=dict)
-    contact_sequence: str = "optimised"
-    #: the solve's stages and their state, to run more of them (:func:`resume`)
-    staged: StagedSolve | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def params(self) -> SkaterParams:
-        """The solution's model: the problem's, with a designed board's geometry."""
-        return self.problem.designed_params(self.values)
-
-    @property
-    def solved(self) -> bool:
-        """IPOPT converged and the complementarity penalty is negligible."""
-        return self.success and self.objective["J_P"] < COMPLEMENTARITY_TOL
-
-
-@dataclass
 class StageOutcome:
     """What one stage gave: its point and multipliers, and its log entry."""
 
@@ -87,6 +64,8 @@ class StageOutcome:
     stats: dict
     solved: bool  # converged, complementary, and (scheduled) with exact friction
     log: dict
+    #: the best complementary, feasible iterate (unscheduled stages only)
+    harvest: Harvest | None = None
 
 
 class StagedSolve:
@@ -119,7 +98,8 @@ class StagedSolve:
         self.x0 = self.full.prob.variables.pack(guess)
         self.lam_x = self.lam_g = None
         self.previous: str | None = None
-        self.best: tuple[np.ndarray, dict, bool] | None = None
+        #: the best solved point, its stats and its origin (trajopt.solver.result.ORIGINS)
+        self.best: tuple[np.ndarray, dict, str] | None = None
         self.scheduled_end: np.ndarray | None = None
         self.stage_log: list[dict] = []
         self.last_stats: dict = {}
@@ -139,12 +119,15 @@ class StagedSolve:
             self.bounds[mode] = scheduled_bounds(self.full.prob, variant)
         return self.bounds[mode]
 
-    def run_stage(self, index: int, stage: Stage) -> StageOutcome:
-        """Run IPOPT for one stage from the current start point."""
+    def run_stage(
+        self, index: int, stage: Stage, bounds: Bounds | None = None, label: str | None = None
+    ) -> StageOutcome:
+        """Run IPOPT for one stage from the current start point (``bounds``:
+        the variant's, by default :meth:`bounds_for` the stage's)."""
         full, mode = self.full, stage_mode(stage)
-        b = self.bounds_for(stage)
+        b = bounds if bounds is not None else self.bounds_for(stage)
         opts = ipopt_options(stage, warm=index > 0)
-        label = stage_label(index, stage)
+        label = label or stage_label(index, stage)
         STOP.check(f"{label}, before it started")
         # every stage has the callback: it also ends IPOPT when a stop is asked for
         callback = Progress(
@@ -158,6 +141,9 @@ class StagedSolve:
             self.printer,
             self.progress_every,
             stage.abort_jp,
+            harvest_jp=COMPLEMENTARITY_TOL,
+            harvest_violation=CONSTRAINT_TOL,
+            merit=full.merit,
         )
         callback.label = label
         opts["iteration_callback"] = callback
@@ -211,7 +197,7 @@ class StagedSolve:
             and jp < COMPLEMENTARITY_TOL
             and (not stage.scheduled or mode == "coulomb")
         )
-        return StageOutcome(x_new, sol["lam_x"], sol["lam_g"], stats, solved, log)
+        return StageOutcome(x_new, sol["lam_x"], sol["lam_g"], stats, solved, log, callback.harvest)
 
     def advance(self, stage: Stage, outcome: StageOutcome) -> None:
         """Record a stage's outcome and set where the next stage starts.
@@ -223,7 +209,8 @@ class StagedSolve:
         """
         self.stage_log.append(outcome.log)
         if outcome.solved:
-            self.best = (outcome.x, outcome.stats, not stage.scheduled)
+            origin = "scheduled" if stage.scheduled else "unscheduled"
+            self.best = (outcome.x, outcome.stats, origin)
         if stage.scheduled:
             self.scheduled_end = outcome.x
         restart = self.best[0] if self.best is not None else self.scheduled_end
@@ -233,23 +220,76 @@ class StagedSolve:
         else:
             self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
 
-    def run(self, stages: tuple[Stage, ...]) -> tuple[np.ndarray, dict, bool]:
-        """Every stage in turn; the point to report, its stats, and whether
-        the contact sequence is the optimiser's own (an unscheduled stage).
+    def polish(self, index: int, harvest: Harvest) -> None:
+        """Solve the scheduled problem (exact friction) under the contacts of
+        ``harvest``, the best complementary, feasible iterate that unscheduled
+        stage ``index`` passed before it ended unsolved; keep the result if it
+        solves and beats the best solved point (by the merit: the objective
+        without the penalty).
+
+        The contacts are read off the iterate's loads (a contact closed where
+        it carries load). The next stage starts from the best point, as after
+        any failed unscheduled stage.
+        """
+        if self.best is not None and harvest.objective >= self._merit(self.best[0]):
+            return  # the iterate is no better than what is solved
+        bounds = self._polish_bounds(harvest.x)
+        self.x0, self.lam_x, self.lam_g, self.previous = harvest.x, None, None, None
+        label = (
+            f"stage {index + 1} polish (scheduled, Coulomb friction; "
+            f"contacts of its iteration {harvest.iteration})"
+        )
+        outcome = self.run_stage(index, COULOMB_STAGE, bounds, label)
+        outcome.log.update(polish=True, harvest_iteration=harvest.iteration)
+        self.stage_log.append(outcome.log)
+        self.last_stats = outcome.stats
+        better = self.best is None or self._merit(outcome.x) < self._merit(self.best[0])
+        if outcome.solved and better:
+            self.best = (outcome.x, outcome.stats, "polished")
+        restart = self.best[0] if self.best is not None else self.scheduled_end
+        self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
+
+    def _polish_bounds(self, x: np.ndarray) -> Bounds:
+        """The Coulomb-scheduled variant under the contacts ``x`` loads."""
+        prob = self.full.prob
+        values = prob.variables.unpack(x)
+        point = {
+            "q": values["q"],
+            SOLUTION_LOADS: np.vstack([values["wheel"], values["foot_normal"]]) * prob.bw,
+        }
+        schedule = schedule_from_guess(prob.designed_params(values), self.settings, point, "loads")
+        return scheduled_bounds(prob, dataclasses.replace(schedule, coulomb=True))
+
+    def _merit(self, x: np.ndarray) -> float:
+        return float(self.full.merit(x))
+
+    def run(self, stages: tuple[Stage, ...]) -> tuple[np.ndarray, dict, str]:
+        """Every stage in turn; the point to report, its stats, and its origin
+        (trajopt.solver.result.ORIGINS).
 
         Stages of a later call continue the numbering (labels, warm starts).
+        Under ``settings.polish_harvest``, should no unscheduled stage solve,
+        the best iterate they passed is polished last (:meth:`polish`): a last
+        resort, so that a solve an unscheduled stage finishes keeps its path.
         """
         stats: dict = self.last_stats
         first_index, self.stages_run = self.stages_run, self.stages_run + len(stages)
+        harvests: list[tuple[int, Harvest]] = []
         for index, stage in enumerate(stages, start=first_index):
-            if stage.skip_if_solved and self.best is not None and self.best[2]:
+            if stage.skip_if_solved and self.best is not None and self.best[2] == "unscheduled":
                 continue
             outcome = self.run_stage(index, stage)
             stats = self.last_stats = outcome.stats
             self.advance(stage, outcome)
+            if not stage.scheduled and not outcome.solved and outcome.harvest is not None:
+                harvests.append((index, outcome.harvest))
+        unsolved = self.best is None or self.best[2] == "scheduled"
+        if harvests and unsolved and self.settings.polish_harvest:
+            self.polish(*min(harvests, key=lambda pair: pair[1].objective))
+            stats = self.last_stats
         if self.best is not None:
             return self.best
-        return self.x0, stats, True
+        return self.x0, stats, "unscheduled"
 
 
 def solve(
@@ -291,8 +331,8 @@ def solve(
             f"{settings.manoeuvre}: {run.full.prob.variables.size} variables, "
             f"{run.full.prob.constraints.size} constraints"
         )
-    x, stats, free_contacts = run.run(stages)
-    result = _result(run, x, stats, free_contacts, time.perf_counter() - start)
+    x, stats, origin = run.run(stages)
+    result = _result(run, x, stats, origin, time.perf_counter() - start)
     result.staged = run
     return result
 
@@ -311,8 +351,8 @@ def resume(result: SolveResult, stages: tuple[Stage, ...]) -> SolveResult:
         raise ValueError("resume needs the result of a staged solve (result.staged)")
     start = time.perf_counter()
     logged, iterations = len(run.stage_log), run.iterations
-    x, stats, free_contacts = run.run(stages)
-    resumed = _result(run, x, stats, free_contacts, 0.0)
+    x, stats, origin = run.run(stages)
+    resumed = _result(run, x, stats, origin, 0.0)
     ladder = [e for e in result.stage_log if "attempt" in e]
     carried = {k: ladder[-1][k] for k in ("attempt", "sketch_shift")} if ladder else {}
     resumed.stage_log = [*result.stage_log, *({**carried, **e} for e in run.stage_log[logged:])]
@@ -322,66 +362,13 @@ def resume(result: SolveResult, stages: tuple[Stage, ...]) -> SolveResult:
     return resumed
 
 
-def _result(
-    run: StagedSolve, x0: np.ndarray, stats: dict, free_contacts: bool, wall: float
-) -> SolveResult:
+def _result(run: StagedSolve, x0: np.ndarray, stats: dict, origin: str, wall: float) -> SolveResult:
     """The :class:`SolveResult` of a staged solve's final point."""
-    full, settings = run.full, run.settings
-    prob = full.prob
-    V, C = prob.variables, prob.constraints
-    x = V.vector()  # the symbolic (MX) variables the problem's expressions use
-    values = prob.with_derived(V.unpack(x0))
-    parts = prob.objective_parts
-    names = ("J_F", "J_tau", "J_C", "J_R", "J_S", "J_P", "J_H")
-    parts_fun = ca.Function("parts", [x], [parts[k] for k in names])
-    jf, jt, jc, jr, js, jp, jh = (float(v) for v in parts_fun(x0))
-    gval = np.asarray(full.function(x0, full.parameters("unscheduled"))[1]).ravel()
-    lbg, ubg = run.bounds["unscheduled"].lbg, run.bounds["unscheduled"].ubg
-    viol = np.maximum(lbg - gval, 0) + np.maximum(gval - ubg, 0)
-    products = ca.Function(
-        "products", [x], [ca.vertcat(*[ca.vec(e) for e in prob.products.values()])]
-    )
-    max_comp = float(np.max(np.abs(np.asarray(products(x0)))))
-    extras = {
-        name: float(ca.Function(name, [x], [expr])(x0))
-        for name, expr in prob.extra_outputs.items()
-        if expr.numel() == 1
-    }
-    origin = "the warm start" if SOLUTION_LOADS in run.schedule_guess else "the sketch"
-    if free_contacts:
-        sequence = "optimised"
-    elif any(not stage["scheduled"] for stage in run.stage_log):
-        sequence = f"from {origin} (unscheduled stage did not improve on it)"
-    else:
-        sequence = f"from {origin} (scheduled stages only)"
-    effort = jf + jt + jc + jr + js
-    total = (
-        settings.height_effort_weight * effort - jh if settings.objective == "height" else effort
-    )
-    return SolveResult(
-        problem=prob,
-        values=values,
-        success=bool(stats.get("success", False)),
-        status=stats.get("return_status", "?"),
-        iterations=run.iterations,
-        wall_time=wall,
-        objective={
-            "J_F": jf,
-            "J_tau": jt,
-            "J_C": jc,
-            "J_R": jr,
-            "J_S": js,
-            "J_P": jp,
-            "J_H": jh,
-            "total": total + settings.alpha * jp,
-        },
-        max_complementarity=max_comp,
-        max_violation=float(viol.max(initial=0.0)),
-        worst_violations=C.violations(gval),
-        timing=run.timing,
-        stage_log=run.stage_log,
-        extras=extras,
-        contact_sequence=sequence,
+    b = run.bounds["unscheduled"]
+    sequence = sequence_label(origin, run.stage_log, SOLUTION_LOADS in run.schedule_guess)
+    bounds = (b.lbg, b.ubg)
+    return result_of(
+        run.full, bounds, x0, stats, sequence, wall, run.iterations, run.timing, run.stage_log
     )
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 COMPLEMENTARITY_TOL = 1e-6
+CONSTRAINT_TOL = 1e-6  # IPOPT's constr_viol_tol: a point feasible to this is feasible
 WARM_MU_INIT = 1e-8
 WARM_INIT = "yes"
 
@@ -37,15 +38,19 @@ class Stage:
     abort_jp: float = float("inf")
 
 
+#: the scheduled problem with exact Coulomb friction: optimality to 1e-6, not
+#: IPOPT's default 1e-8: past it the objective only creeps (docs/formulation.md).
+#: It also polishes the best iterate of an unscheduled stage that diverged,
+#: under the contacts read off that iterate (StagedSolve.polish)
+COULOMB_STAGE = Stage(True, 2000, 1e-6, acceptable_tol=1e-3)
+
 DEFAULT_STAGES = (
     Stage(True, 300, 1e-4, friction_smoothing=0.5),
     Stage(True, 300, 1e-4, friction_smoothing=0.15),
     Stage(True, 300, 1e-6, friction_smoothing=0.05),
     Stage(True, 300, 1e-6, friction_smoothing=0.01),
     Stage(True, 300, 1e-6, friction_smoothing=0.002),
-    # optimality to 1e-6, not IPOPT's default 1e-8: past it the objective
-    # only creeps (docs/formulation.md)
-    Stage(True, 2000, 1e-6, acceptable_tol=1e-3),
+    COULOMB_STAGE,
     # an iteration limit past which, in the benchmark, this stage never converged
     Stage(False, 500, 1e-8, abort_jp=1.0),
     # abandoned once J_P passes 30, above the peaks of the solves it rescued
@@ -85,7 +90,7 @@ def ipopt_options(stage: Stage, warm: bool) -> dict:
     opts = {
         "ipopt.max_iter": stage.max_iter,
         "ipopt.tol": stage.tol,
-        "ipopt.constr_viol_tol": 1e-6,
+        "ipopt.constr_viol_tol": CONSTRAINT_TOL,
         "ipopt.compl_inf_tol": stage.tol,
         "ipopt.acceptable_tol": stage.acceptable_tol,
         "ipopt.acceptable_iter": 10,
