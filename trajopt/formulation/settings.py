@@ -264,6 +264,11 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_height": 0.1,
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge
+        # OU's light front foot rests on the deck with 15-20 N through its
+        # flight; at 30 N the second pass lifts it 5 mm for one node at a
+        # time instead, a hop the simulator's foot does not make
+        # (docs/physical_fidelity.md, "OU's touch load")
+        "foot_touch_load": 15.0,
     },
 }
 
