@@ -48,15 +48,15 @@ COMMANDS = [
     ("python -m trajopt audit ollie_env/references/*.npz", "passes (exit 0)"),
     (
         "python -m trajopt check ollie_env/references/*.npz",
-        "prints the table; exit 1 (SO, RO, OU miss the board RMS target)",
+        "prints the table; exit 0 (all four meet the tracking targets)",
     ),
     (
         "python -m trajopt check --one-step ollie_env/references/*.npz",
-        "prints the table; exit 1 (targets missed)",
+        "prints the table; exit 1 (SO, RO, OU miss the one-step targets)",
     ),
     (
         "python -m trajopt check ollie_env/references/so.npz --video {tmp}/so_check.gif",
-        "writes the GIF; exit 1 (SO misses a target)",
+        "writes the GIF; exit 0 (SO meets the tracking targets)",
     ),
     (
         "python -m trajopt report ollie_env/references/*.npz --out {tmp}/report/all/",
