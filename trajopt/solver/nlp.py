@@ -47,7 +47,7 @@ class Progress(ca.Callback):
         printer: Callable[[str], None] | None,
         every: int,
         abort_jp: float = float("inf"),
-        harvest_jp: float = 0.0,
+        harvest_jp: float | None = None,  # None: no harvest
         harvest_violation: float = 0.0,
         merit: ca.Function | None = None,
     ):
@@ -104,9 +104,11 @@ class Progress(ca.Callback):
             self.seen_jp = True
             if watch and jp > self.abort_jp:
                 self.aborted, stop = True, 1
-            g = np.asarray(d["g"]).ravel()
-            viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
-            if watch and not stop:
+            harvesting = watch and not stop and self.harvest_jp is not None
+            if harvesting or report or stop:
+                g = np.asarray(d["g"]).ravel()
+                viol = np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0)
+            if harvesting:
                 self._consider(d, jp, viol)
             if report or stop:
                 if self.printer is not None:

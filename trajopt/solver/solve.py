@@ -141,7 +141,8 @@ class StagedSolve:
             self.printer,
             self.progress_every,
             stage.abort_jp,
-            harvest_jp=COMPLEMENTARITY_TOL,
+            # iterates are harvested only for a polish (settings.polish_harvest)
+            harvest_jp=COMPLEMENTARITY_TOL if self.settings.polish_harvest else None,
             harvest_violation=CONSTRAINT_TOL,
             merit=full.merit,
         )
