@@ -86,6 +86,7 @@ def test_check_one_step_prints_the_defects(capsys):
     out = capsys.readouterr().out
     assert "one step: defect p90" in out and "targets (one step)" in out
     assert "resting contacts: normal speed p90" in out
+    assert "the file's step alone" in out
 
 
 def test_the_resting_contact_line_names_the_worst_contact():
@@ -98,8 +99,28 @@ def test_the_resting_contact_line_names_the_worst_contact():
     arrays["dq"] = ref["dq"].copy()
     arrays["dq"][6, 10] += 0.9  # the front leg extends at node 6: its foot moves off the deck
     ringing = dataclasses.replace(ref, arrays=arrays)
-    line = format_one_step(one_step_summary(ringing)).splitlines()[1]
+    lines = format_one_step(one_step_summary(ringing)).splitlines()
+    (line,) = [text for text in lines if text.startswith("  resting contacts")]
     assert "front foot, node 6" in line
+
+
+def test_the_integrators_part_of_the_defect_flags_a_wrong_effort_at_its_node_only():
+    """The file's own step against the continuous motion under the node's forces:
+    small for OD's gentle motion; a wrong effort shows at its node alone."""
+    import dataclasses
+
+    from trajopt.outputs.step_error import integration_defects
+
+    ref = ReferenceMotion.load(shipped_reference_path("OD"))
+    defects = integration_defects(ref)
+    assert defects.shape == (ref.nodes - 1,)
+    assert np.percentile(defects, 90) < 0.2
+    arrays = dict(ref.arrays)
+    arrays["u"] = ref["u"].copy()
+    arrays["u"][10, 2] += 1500.0  # the back leg's force, about 2 BW off at node 10
+    wrong = integration_defects(dataclasses.replace(ref, arrays=arrays))
+    assert wrong[10] > defects[10] + 0.5
+    assert np.delete(wrong, 10) == pytest.approx(np.delete(defects, 10))
 
 
 @pytest.mark.parametrize("manoeuvre", ["SO", "RO", "OD", "OU"])

@@ -24,6 +24,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env.model import NQ, NU, U_DOF, SkaterParams
@@ -192,3 +193,22 @@ def step_velocity(rule: str, start, end):
     ("trapezoid", exact for the step's constant acceleration). Numbers or
     CasADi symbols, columns per step."""
     return (start + end) / 2 if rule == "trapezoid" else end
+
+
+def eom_state(point: str, q, dq_start, dq):
+    """Where each node's equations of motion are evaluated (``ProblemSettings.eom_point``).
+
+    ``q`` and ``dq`` are (NQ, N) node columns, ``dq_start`` (NQ, N) the
+    velocity each node's step starts from (``dq`` but after the impact at the
+    strike node). "start": the node's own ``(q, dq_start)``. "midpoint": the
+    means of each step's two ends, ``((q[n] + q[n+1]) / 2, (dq_start[n] +
+    dq[n+1]) / 2)``; the last node, which has no step, keeps its own state.
+    Numbers (NumPy, columns per node) or CasADi symbols.
+    """
+    if point != "midpoint":
+        return q, dq_start
+    numeric = isinstance(q, np.ndarray)
+    cat = (lambda *parts: np.hstack(parts)) if numeric else ca.horzcat
+    q_mid = cat((q[:, :-1] + q[:, 1:]) / 2, q[:, -1:] if numeric else q[:, -1])
+    dq_mid = cat((dq_start[:, :-1] + dq[:, 1:]) / 2, dq[:, -1:] if numeric else dq[:, -1])
+    return q_mid, dq_mid

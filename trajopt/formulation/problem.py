@@ -26,7 +26,7 @@ from ollie_env.model import (
 )
 from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
-from trajopt.formulation.dynamics import eom_functions, mass_scale, step_velocity
+from trajopt.formulation.dynamics import eom_functions, eom_state, mass_scale, step_velocity
 from trajopt.formulation.impact_nlp import add_impact
 from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
@@ -227,10 +227,10 @@ def transcribe(
         dq_eom = ca.horzcat(dq[:, :k], start, dq[:, k + 1 :])
     eom = fn.eom.map(N)
     tangential = fric_pos - fric_neg
-    g = p.gravity
-    acc = node_accelerations(dq, dt, g, k, start, acc_k)
-    prob.derived["acc"] = acc
-    C.equal("eom", eom(q, dq_eom, acc, u, wheel, tangential, normal, stop_out - stop_in, *mapped))
+    acc = prob.derived["acc"] = node_accelerations(dq, dt, p.gravity, k, start, acc_k)
+    q_eom, dq_state = eom_state(s.eom_point, q, dq_eom, dq)  # at each node, or mid-step
+    stops = stop_out - stop_in
+    C.equal("eom", eom(q_eom, dq_state, acc, u, wheel, tangential, normal, stops, *mapped))
     # the step starts from dq_eom (after the impact at the strike node)
     velocity = step_velocity(s.position_rule, dq_eom[:, :-1], dq[:, 1:])
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * velocity

@@ -31,6 +31,8 @@ IMPACT_ALIASES = {"consistent": "board"}
 #: what a solve minimises: the paper's effort, or minus the ollie's height
 OBJECTIVES = ("effort", "height")
 POSITION_RULES = ("euler", "trapezoid")
+#: where a node's equations of motion are evaluated (ProblemSettings.eom_point)
+EOM_POINTS = ("start", "midpoint")
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,11 @@ class ProblemSettings:
     #: for the constant acceleration a node's forces give; the default: Euler
     #: lets a fast leg pass its hard stop within a step, docs/physical_fidelity.md)
     position_rule: str = "trapezoid"
+    #: where a node's equations of motion hold over its step: at its "start"
+    #: (the node's own configuration and velocity, first order) or at its
+    #: "midpoint" (the means of the step's two ends: with the trapezoidal
+    #: positions, the implicit midpoint rule, second order; docs/physical_fidelity.md)
+    eom_point: str = "start"
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates of change squared over time [per
@@ -133,6 +140,11 @@ class ProblemSettings:
             raise ValueError(
                 f"position_rule must be one of {POSITION_RULES}, got {self.position_rule!r}"
             )
+        if self.eom_point not in EOM_POINTS:
+            raise ValueError(f"eom_point must be one of {EOM_POINTS}, got {self.eom_point!r}")
+        if self.eom_point == "midpoint" and self.impact == "paper":
+            # the paper's map acts after the step, so no step starts after the impact
+            raise ValueError("eom_point=midpoint needs the system or board impact map")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if self.objective == "height" and self.peak_node is None:

@@ -16,7 +16,7 @@ from ollie_env import kinematics as kin
 from ollie_env.model import BODY_NAMES, SkaterParams, mean_wheel_spring_force
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
-from trajopt.formulation.dynamics import eom_functions, step_velocity
+from trajopt.formulation.dynamics import eom_functions, eom_state, step_velocity
 from trajopt.formulation.impact import IMPACT_CONTACTS, impact_errors
 from trajopt.formulation.problem import eom_row_scale
 
@@ -67,7 +67,6 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     force = ref["contact_force"]
     wheels = force[:, [ci["back_wheel"], ci["front_wheel"]], 1]
     feet_idx = [ci["back_foot"], ci["front_foot"]]
-    f_t, f_n = kin.deck_components(q[:, 2], force[:, feet_idx])
     stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
     scale = eom_row_scale(p)
     impacts = ref["impact_nodes"].tolist()
@@ -79,11 +78,16 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     if has_arrays and kind != "paper":
         for i, k in enumerate(impacts):
             dq_step[k] = ref["impact_dq"][i, 1]
+    # where node n's forces act and its equations hold: the node, or its step's midpoint
+    q_eom, dq_eom = (
+        a.T for a in eom_state(settings.get("eom_point", "start"), q.T, dq_step.T, dq.T)
+    )
+    f_t, f_n = kin.deck_components(q_eom[:, 2], force[:, feet_idx])
     feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet
     for j in range(2):
         feet_forces[0, j::2] = f_t[:, j]
         feet_forces[1, j::2] = f_n[:, j]
-    residual = f["residual"].map(n)(q.T, dq_step.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
+    residual = f["residual"].map(n)(q_eom.T, dq_eom.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
     eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
 
     dt = np.diff(t)

@@ -24,6 +24,7 @@ from ollie_env.replay import (
 )
 from ollie_env.sim import SimConfig
 from ollie_env.success import ollie_outcome
+from trajopt.outputs.step_error import integration_defects
 
 BOARD_RMS_TARGET = 0.03  # m
 EVENT_TARGET = 2  # nodes
@@ -39,13 +40,19 @@ class OneStepSummary:
     strike: int | None  # the tail strike's node
     #: (N-1, 4) m/s, :func:`ollie_env.metrics.resting_contact_speed`
     resting: np.ndarray | None = None
+    #: (N-1,) m/s, the part of the defect that is the file's own integrator's
+    #: (:func:`trajopt.outputs.step_error.integration_defects`)
+    integration: np.ndarray | None = None
+
+    def _away(self, values: np.ndarray) -> np.ndarray:
+        mask = np.ones(values.size, bool)
+        if self.strike is not None:
+            mask[self.strike] = False
+        return values[mask]
 
     @property
     def away(self) -> np.ndarray:
-        mask = np.ones(self.defects.size, bool)
-        if self.strike is not None:
-            mask[self.strike] = False
-        return self.defects[mask]
+        return self._away(self.defects)
 
     @property
     def p90(self) -> float:
@@ -70,7 +77,12 @@ class OneStepSummary:
 
 def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> OneStepSummary:
     strike = int(ref["impact_nodes"][0]) if ref["impact_nodes"].size else None
-    return OneStepSummary(one_step_defects(ref, config), strike, metrics.resting_contact_speed(ref))
+    return OneStepSummary(
+        one_step_defects(ref, config),
+        strike,
+        metrics.resting_contact_speed(ref),
+        integration_defects(ref),
+    )
 
 
 def format_one_step(summary: OneStepSummary) -> str:
@@ -83,6 +95,12 @@ def format_one_step(summary: OneStepSummary) -> str:
         f"(node {summary.worst_node}), {strike}"
         f"{'' if summary.meets_targets else '  <-- above target'}"
     )
+    if summary.integration is not None:
+        part = summary._away(summary.integration)
+        text += (
+            f"\n  the file's step alone (its integrator against the continuous motion, forces "
+            f"held): p90 {np.percentile(part, 90):.2f} m/s, max {part.max():.2f} m/s"
+        )
     resting = summary.resting
     if resting is not None:
         moving = resting[resting > 0]

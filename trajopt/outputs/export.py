@@ -9,6 +9,7 @@ from ollie_env import kinematics as kin
 from ollie_env.ground import Ground
 from ollie_env.model import BODY_NAMES, FEET, GROUND_POINTS, Q_NAMES, U_NAMES, SkaterParams
 from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
+from trajopt.formulation.dynamics import eom_state
 from trajopt.formulation.impact import FOOT_ROWS, IMPACT_CONTACTS
 from trajopt.formulation.settings import ProblemSettings
 
@@ -42,6 +43,15 @@ def reference_from_values(
     n = q.shape[0]
     k = kin.evaluate(p, q, dq, ddq)
     e_s, n_s = kin.deck_axes_numeric(q[:, 2])
+    midpoint = s.eom_point == "midpoint"
+    if midpoint:  # node n's forces act, and its bodies balance, at its step's midpoint
+        start = _step_start(s, dq, values)
+        q_mid, dq_mid = (a.T for a in eom_state("midpoint", q.T, start.T, dq.T))
+        k_mid = kin.evaluate(p, q_mid, dq_mid, ddq)
+        k["acc"], k["alpha"] = k_mid["acc"], k_mid["alpha"]
+        e_mid, n_mid = kin.deck_axes_numeric(q_mid[:, 2])
+    else:
+        e_mid, n_mid = e_s, n_s
 
     points = np.concatenate([k["ground"], k["feet"]], axis=1)  # (N, 6, 2)
     normals = np.zeros_like(points)
@@ -68,13 +78,13 @@ def reference_from_values(
     tangential = (values["friction_pos"] - values["friction_neg"]).T * bw  # (N, 2)
     normal = values["foot_normal"].T * bw
     for j in range(2):
-        force[:, 4 + j] = tangential[:, j, None] * e_s + normal[:, j, None] * n_s
+        force[:, 4 + j] = tangential[:, j, None] * e_mid + normal[:, j, None] * n_mid
     impact_nodes = np.array([] if s.pop_node is None else [s.pop_node], dtype=np.int64)
     impacts = {}
     if s.pop_node is not None:
         impacts = impact_arrays(p, q[s.pop_node], ddq[s.pop_node], values)
         step_acc, step_alpha = impacts.pop("_acc"), impacts.pop("_alpha")
-        if s.impact != "paper":
+        if s.impact != "paper" and not midpoint:
             # the smooth step of the impact node starts from the velocity after
             # the impact: its body accelerations are those of that velocity
             k["acc"][s.pop_node], k["alpha"][s.pop_node] = step_acc, step_alpha
@@ -154,6 +164,15 @@ def impact_arrays(
         "_acc": after_k["acc"][0],
         "_alpha": after_k["alpha"][0],
     }
+
+
+def _step_start(s: ProblemSettings, dq: np.ndarray, values: dict) -> np.ndarray:
+    """The velocity each node's step starts from (N, NQ): ``dq``, but after the
+    impact at the strike node."""
+    start = dq.copy()
+    if s.pop_node is not None and s.impact != "paper":
+        start[s.pop_node] = np.ravel(values["impact_dq"])
+    return start
 
 
 def _spin_velocity(omega: np.ndarray, rel: np.ndarray) -> np.ndarray:
