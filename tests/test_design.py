@@ -26,17 +26,19 @@ def test_symbolic_board_is_the_models_board_at_any_geometry():
     board = design.params(values)
     assert board.deck_length == 0.86 and board.wheelbase == 0.38
     mass_sym = eom_functions(design.sx)["mass_matrix"](Q, values)
-    assert np.allclose(mass_sym, eom_functions(board)["mass_matrix"](Q), atol=1e-12)
+    assert np.allclose(
+        np.asarray(mass_sym), np.asarray(eom_functions(board)["mass_matrix"](Q)), atol=1e-12
+    )
     rows_sym = contact_rows(design.sx)(Q, values)
     rows = contact_rows(board)(Q)
     for a, b in zip(rows_sym, rows):
-        assert np.allclose(a, b, atol=1e-12)
+        assert np.allclose(np.asarray(a), np.asarray(b), atol=1e-12)
     geo_sym = build_node_functions(design.sx).geometry(Q, DQ, values)
     geo = build_node_functions(board).geometry(Q, DQ)
     for a, b in zip(geo_sym, geo):
-        assert np.allclose(a, b, atol=1e-12)
+        assert np.allclose(np.asarray(a), np.asarray(b), atol=1e-12)
     # and they differ from the base board's: the geometry really enters
-    assert not np.allclose(rows[0], contact_rows(P)(Q)[0])
+    assert not np.allclose(np.asarray(rows[0]), np.asarray(contact_rows(P)(Q)[0]))
 
 
 def test_deck_keeps_its_mass_per_metre_and_trucks_add_inertia():

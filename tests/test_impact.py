@@ -86,7 +86,7 @@ def test_a_mass_lifted_clear_leaves_the_bar_alone_board_only_result():
     board_after, board_impulse = contacts.restitution_impulse(
         mass[:3, :3], jn[:1, :3], before[:3], E
     )
-    assert np.ravel(board_after) == pytest.approx(sol.dq_after[:3])
+    assert np.ravel(np.asarray(board_after)) == pytest.approx(sol.dq_after[:3])
     assert float(board_impulse) == pytest.approx(impulse)
 
 
