@@ -51,6 +51,56 @@ class AuditResult:
         return not self.failures
 
 
+@dataclass(frozen=True)
+class EomInputs:
+    """What a file says enters each node's equations of motion (N rows, SI).
+
+    ``step_start``: the velocity each node's step starts from (``dq``, but
+    after the impact at the strike node; files without impact arrays and the
+    paper's map: ``dq``). ``q_eom``, ``dq_eom``: the state the equations hold
+    at (``meta.settings.eom_point``: the node, or its step's midpoint).
+    ``wheels``: the wheels' vertical forces; ``f_t``, ``f_n``: the feet's
+    forces in the deck frame of that state; ``stops``: the hard-stop forces.
+    """
+
+    step_start: np.ndarray  # (N, NQ)
+    q_eom: np.ndarray  # (N, NQ)
+    dq_eom: np.ndarray  # (N, NQ)
+    wheels: np.ndarray  # (N, 2) N
+    f_t: np.ndarray  # (N, 2) N, back and front foot
+    f_n: np.ndarray  # (N, 2) N
+    stops: np.ndarray  # (N, 2) N
+
+    def feet_blocks(self, nodes: int) -> np.ndarray:
+        """The first ``nodes`` nodes' foot forces as (2, 2) blocks side by side,
+        rows (tangential, normal), columns the feet: a mapped EOM's input."""
+        blocks = np.zeros((2, 2 * nodes))
+        for j in range(2):
+            blocks[0, j::2] = self.f_t[:nodes, j]
+            blocks[1, j::2] = self.f_n[:nodes, j]
+        return blocks
+
+
+def eom_inputs(ref: ReferenceMotion) -> EomInputs:
+    """:class:`EomInputs` of a reference, read off its arrays."""
+    settings = ref.meta.get("settings", {})
+    q, dq = ref["q"], ref["dq"]
+    start = dq.copy()
+    # the smooth step of an impact node starts from the velocity after the
+    # impact (files without impact arrays: the old order, impact after the step)
+    if "impact_dq" in ref.arrays and settings.get("impact", "board") != "paper":
+        for i, k in enumerate(ref["impact_nodes"].tolist()):
+            start[k] = ref["impact_dq"][i, 1]
+    point = settings.get("eom_point", "start")
+    q_eom, dq_eom = (a.T for a in eom_state(point, q.T, start.T, dq.T))
+    force = ref["contact_force"]
+    wheels = force[:, [ref.contact("back_wheel"), ref.contact("front_wheel")], 1]
+    feet = force[:, [ref.contact("back_foot"), ref.contact("front_foot")]]
+    f_t, f_n = kin.deck_components(q_eom[:, 2], feet)
+    stops = ref.arrays.get("joint_stop_force", np.zeros((ref.nodes, 2)))
+    return EomInputs(start, q_eom, dq_eom, wheels, f_t, f_n, stops)
+
+
 def params_of(ref: ReferenceMotion) -> SkaterParams:
     return SkaterParams.from_dict(ref.meta["params"])
 
@@ -64,30 +114,22 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     q, dq, ddq, u, t = ref["q"], ref["dq"], ref["ddq"], ref["u"], ref["t"]
     n = ref.nodes
     ci = {name: ref.contact(name) for name in ref["contact_names"]}
-    force = ref["contact_force"]
-    wheels = force[:, [ci["back_wheel"], ci["front_wheel"]], 1]
     feet_idx = [ci["back_foot"], ci["front_foot"]]
-    stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
     scale = eom_row_scale(p)
     impacts = ref["impact_nodes"].tolist()
-    # the smooth step of an impact node starts from the velocity after the
-    # impact (files without impact arrays: the old order, impact after the step)
     has_arrays = "impact_dq" in ref.arrays
     kind = settings.get("impact", "board")
-    dq_step = dq.copy()
-    if has_arrays and kind != "paper":
-        for i, k in enumerate(impacts):
-            dq_step[k] = ref["impact_dq"][i, 1]
-    # where node n's forces act and its equations hold: the node, or its step's midpoint
-    q_eom, dq_eom = (
-        a.T for a in eom_state(settings.get("eom_point", "start"), q.T, dq_step.T, dq.T)
+    inputs = eom_inputs(ref)
+    dq_step, wheels, f_t, f_n = inputs.step_start, inputs.wheels, inputs.f_t, inputs.f_n
+    residual = f["residual"].map(n)(
+        inputs.q_eom.T,
+        inputs.dq_eom.T,
+        ddq.T,
+        u.T,
+        wheels.T,
+        inputs.feet_blocks(n),
+        inputs.stops.T,
     )
-    f_t, f_n = kin.deck_components(q_eom[:, 2], force[:, feet_idx])
-    feet_forces = np.zeros((2, 2 * n))  # per node a (2, 2) block: rows (t, n), cols feet
-    for j in range(2):
-        feet_forces[0, j::2] = f_t[:, j]
-        feet_forces[1, j::2] = f_n[:, j]
-    residual = f["residual"].map(n)(q_eom.T, dq_eom.T, ddq.T, u.T, wheels.T, feet_forces, stops.T)
     eom_err = float(np.abs(np.asarray(residual) / scale[:, None]).max())
 
     dt = np.diff(t)

@@ -44,7 +44,8 @@ class OneStepSummary:
     #: (:func:`trajopt.outputs.step_error.integration_defects`)
     integration: np.ndarray | None = None
 
-    def _away(self, values: np.ndarray) -> np.ndarray:
+    def without_strike(self, values: np.ndarray) -> np.ndarray:
+        """Per-node ``values`` (N-1,) but the tail strike's node."""
         mask = np.ones(values.size, bool)
         if self.strike is not None:
             mask[self.strike] = False
@@ -52,7 +53,7 @@ class OneStepSummary:
 
     @property
     def away(self) -> np.ndarray:
-        return self._away(self.defects)
+        return self.without_strike(self.defects)
 
     @property
     def p90(self) -> float:
@@ -96,7 +97,7 @@ def format_one_step(summary: OneStepSummary) -> str:
         f"{'' if summary.meets_targets else '  <-- above target'}"
     )
     if summary.integration is not None:
-        part = summary._away(summary.integration)
+        part = summary.without_strike(summary.integration)
         text += (
             f"\n  the file's step alone (its integrator against the continuous motion, forces "
             f"held): p90 {np.percentile(part, 90):.2f} m/s, max {part.max():.2f} m/s"

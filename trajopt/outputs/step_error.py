@@ -22,6 +22,7 @@ from ollie_env import kinematics as kin
 from ollie_env.model import NQ, NU, SkaterParams
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation.dynamics import eom_functions
+from trajopt.outputs.audit import eom_inputs
 
 SUBSTEPS = 20  # RK4 steps per node step: far finer than the error it measures
 
@@ -60,35 +61,16 @@ def integration_defects(ref: ReferenceMotion) -> np.ndarray:
     the strike node starts from the velocity after the impact.
     """
     p = SkaterParams.from_dict(ref.meta["params"])
-    q, dq, t = ref["q"], ref["dq"], ref["t"]
     n = ref.nodes
-    start = dq.copy()
-    settings = ref.meta.get("settings", {})
-    if "impact_dq" in ref.arrays and settings.get("impact", "board") != "paper":
-        for i, k in enumerate(ref["impact_nodes"].tolist()):
-            start[k] = ref["impact_dq"][i, 1]
-    names = list(ref["contact_names"])
-    force = ref["contact_force"]
-    wheels = force[:, [names.index("back_wheel"), names.index("front_wheel")], 1]
-    # the file's world-frame foot forces, back in the deck frame they were solved in
-    angle = q[:, 2]
-    if settings.get("eom_point", "start") == "midpoint":
-        angle = np.concatenate([(q[:-1, 2] + q[1:, 2]) / 2, q[-1:, 2]])
-    feet = force[:, [names.index("back_foot"), names.index("front_foot")]]
-    f_t, f_n = kin.deck_components(angle, feet)
-    feet_blocks = np.zeros((2, 2 * (n - 1)))  # per node a (2, 2) block: rows (t, n)
-    for j in range(2):
-        feet_blocks[0, j::2] = f_t[:-1, j]
-        feet_blocks[1, j::2] = f_n[:-1, j]
-    stops = ref.arrays.get("joint_stop_force", np.zeros((n, 2)))
+    inputs = eom_inputs(ref)
     q_end, dq_end = _held_step(p).map(n - 1)(
-        q[:-1].T,
-        start[:-1].T,
-        np.diff(t)[None, :],
+        ref["q"][:-1].T,
+        inputs.step_start[:-1].T,
+        np.diff(ref["t"])[None, :],
         ref["u"][:-1].T,
-        wheels[:-1].T,
-        feet_blocks,
-        stops[:-1].T,
+        inputs.wheels[:-1].T,
+        inputs.feet_blocks(n - 1),
+        inputs.stops[:-1].T,
     )
     continuous = kin.evaluate(p, np.asarray(q_end).T, np.asarray(dq_end).T)["vel"]
     return np.linalg.norm(continuous - ref["body_vel"][1:], axis=2).max(axis=1)
