@@ -138,3 +138,49 @@ def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     closed = gap < CONTACT_TOL
     resting = closed[:-1] & closed[1:] & (load[:-1] > LOAD_TOL_BW)
     return np.where(resting, np.abs(normal_speed[1:]), 0.0)
+
+
+#: the prismatic legs' rows of q (back, front)
+LEG_COORDINATES = (8, 10)
+
+
+def step_start_velocity(ref: ReferenceMotion) -> np.ndarray:
+    """(N-1, Q) generalised velocity each step starts from: the node's own, or,
+    at an impact node, the one just after the impact (``impact_dq[:, 1]``)."""
+    start = np.array(ref["dq"][:-1], dtype=float)
+    for i, node in enumerate(np.atleast_1d(ref["impact_nodes"]).astype(int)):
+        start[node] = ref["impact_dq"][i, 1]
+    return start
+
+
+def stop_overshoot(ref: ReferenceMotion) -> np.ndarray:
+    """(N-1,) how far [m] either leg's extension passes a hard stop within each step.
+
+    The path between two nodes is the one the file's position rule integrates:
+    under the trapezoid rule a parabola (the step's constant acceleration,
+    from the velocity the step starts with to the next node's), under Euler a
+    straight line. A reference whose legs sit inside the stops at every node
+    may still pass one between nodes; the simulator's stop then catches a leg
+    the reference lets through (docs/physical_fidelity.md).
+    """
+    from .model import SkaterParams
+
+    p = SkaterParams.from_dict(ref.meta["params"])
+    rule = ref.meta.get("settings", {}).get("position_rule", "euler")
+    dt = np.diff(ref["t"])
+    start = step_start_velocity(ref)
+    worst = np.zeros(len(dt))
+    for j in LEG_COORDINATES:
+        r0, r1 = ref["q"][:-1, j], ref["q"][1:, j]
+        lo, hi = np.minimum(r0, r1), np.maximum(r0, r1)
+        if rule == "trapezoid":
+            v0, v1 = start[:, j], ref["dq"][1:, j]
+            acc = (v1 - v0) / dt
+            with np.errstate(divide="ignore", invalid="ignore"):
+                turn = np.where(acc != 0, -v0 / acc, -1.0)
+            inside = (turn > 0) & (turn < dt)
+            extreme = np.where(inside, r0 + v0 * turn + acc * turn**2 / 2, r0)
+            lo, hi = np.minimum(lo, extreme), np.maximum(hi, extreme)
+        past = np.maximum(hi - p.leg_extension_max, 0.0) + np.maximum(-lo, 0.0)
+        worst = np.maximum(worst, past)
+    return worst

@@ -28,6 +28,7 @@ from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
 from trajopt.formulation.dynamics import eom_functions, eom_state, mass_scale, step_velocity
 from trajopt.formulation.impact_nlp import add_impact
+from trajopt.formulation.limits import add_human_limits, add_stop_path
 from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
 from trajopt.formulation.schedule import ContactSchedule
@@ -236,20 +237,8 @@ def transcribe(
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * velocity
     C.equal("integrate_q", pos_res)
 
-    if s.leg_power_max is not None:
-        # a person's legs deliver limited power: |F_leg v_extension| <= P_max,
-        # the force of node n over the step whose velocity is node n+1's
-        power = u[[2, 4], :] * _next(dq[[8, 10], :]) * (prob.bw / s.leg_power_max)
-        C.add("leg_power", power, -1.0, 1.0)
-
-    if s.leg_force_rate_max is not None:
-        # a person's leg builds up and lets go of its force at a limited rate
-        change = (u[[2, 4], 1:] - u[[2, 4], :-1]) * prob.bw
-        C.add("leg_force_rate", change / (ca.repmat(dt, 2, 1) * s.leg_force_rate_max), -1.0, 1.0)
-    if s.wheel_descent_max is not None:
-        # the legs may not drive the board into the ground faster than this
-        descent = gy[:2, 1:] - gy[:2, :-1] + ca.repmat(dt, 2, 1) * s.wheel_descent_max
-        C.at_least("wheel_descent", descent)
+    add_human_limits(prob, u, dq, gy[:2, :], dt)
+    add_stop_path(prob, q, dq_eom, dt)
 
     # ---------------- contacts ----------------
     if depth is None:

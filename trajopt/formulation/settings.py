@@ -81,6 +81,10 @@ class ProblemSettings:
     #: "midpoint" (the means of the step's two ends: with the trapezoidal
     #: positions, the implicit midpoint rule, second order; docs/physical_fidelity.md)
     eom_point: str = "start"
+    #: keep each step's whole path of the legs' extensions inside their hard
+    #: stops, not only its ends (trapezoidal rule: a Bernstein bound on the
+    #: step's parabola; trajopt.formulation.limits.add_stop_path)
+    stop_path: bool = False
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates of change squared over time [per

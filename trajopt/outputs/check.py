@@ -43,6 +43,9 @@ class OneStepSummary:
     #: (N-1,) m/s, the part of the defect that is the file's own integrator's
     #: (:func:`trajopt.outputs.step_error.integration_defects`)
     integration: np.ndarray | None = None
+    #: (N-1,) m, how far a leg passes a hard stop within each step
+    #: (:func:`ollie_env.metrics.stop_overshoot`)
+    overshoot: np.ndarray | None = None
 
     def without_strike(self, values: np.ndarray) -> np.ndarray:
         """Per-node ``values`` (N-1,) but the tail strike's node."""
@@ -83,6 +86,7 @@ def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> O
         strike,
         metrics.resting_contact_speed(ref),
         integration_defects(ref),
+        metrics.stop_overshoot(ref),
     )
 
 
@@ -101,6 +105,12 @@ def format_one_step(summary: OneStepSummary) -> str:
         text += (
             f"\n  the file's step alone (its integrator against the continuous motion, forces "
             f"held): p90 {np.percentile(part, 90):.2f} m/s, max {part.max():.2f} m/s"
+        )
+    over = summary.overshoot
+    if over is not None and over.max() > 0:
+        text += (
+            f"\n  legs past a hard stop within a step: max {1000 * over.max():.1f} mm "
+            f"(node {int(np.argmax(over))}), {int(np.sum(over > 1e-3))} steps by more than 1 mm"
         )
     resting = summary.resting
     if resting is not None:

@@ -1,0 +1,75 @@
+"""Rows that bound how the rider moves within a step: human limits (leg power,
+rate of force development, touchdown speed) and the legs' hard stops along
+each step's path.
+
+Each function adds its constraint rows to an
+:class:`~trajopt.formulation.ollie_problem.OllieProblem` being transcribed
+(:func:`trajopt.formulation.problem.transcribe`). Efforts ``u`` are in BW and
+BW m, velocities in m/s and rad/s, steps ``dt`` in s.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from trajopt.formulation.ollie_problem import OllieProblem
+
+#: rows of q, dq (and of the leg forces in u) that are the prismatic legs
+LEG_COORDINATES = [8, 10]
+LEG_FORCES = [2, 4]
+
+
+def add_human_limits(prob: OllieProblem, u, dq, wheel_heights, dt) -> None:
+    """The optional human limits of ``prob.settings``: leg power, the legs'
+    rate of force development and the wheels' fastest descent.
+
+    ``wheel_heights`` (2, N) are the wheels' world heights [m]; ``dt`` (1, N-1).
+    """
+    s, C = prob.settings, prob.constraints
+    if s.leg_power_max is not None:
+        # a person's legs deliver limited power: |F_leg v_extension| <= P_max,
+        # the force of node n over the step whose velocity is node n+1's
+        nxt = ca.horzcat(dq[LEG_COORDINATES, 1:], dq[LEG_COORDINATES, -1])
+        power = u[LEG_FORCES, :] * nxt * (prob.bw / s.leg_power_max)
+        C.add("leg_power", power, -1.0, 1.0)
+    if s.leg_force_rate_max is not None:
+        # a person's leg builds up and lets go of its force at a limited rate
+        change = (u[LEG_FORCES, 1:] - u[LEG_FORCES, :-1]) * prob.bw
+        C.add("leg_force_rate", change / (ca.repmat(dt, 2, 1) * s.leg_force_rate_max), -1.0, 1.0)
+    if s.wheel_descent_max is not None:
+        # the legs may not drive the board into the ground faster than this
+        descent = (
+            wheel_heights[:, 1:] - wheel_heights[:, :-1] + ca.repmat(dt, 2, 1) * s.wheel_descent_max
+        )
+        C.at_least("wheel_descent", descent)
+
+
+def stop_path_points(q, dq_start, dt):
+    """(2, N-1) middle control point of each step's path of the legs' extensions [m].
+
+    Over a step the node's forces are constant, so under the trapezoidal
+    position rule each coordinate follows a parabola from ``q[n]`` with
+    velocity ``dq_start[n]`` (after the impact at the strike node) to
+    ``q[n+1]``. In Bernstein form its control points are ``q[n]``,
+    ``q[n] + dt dq_start[n] / 2`` and ``q[n+1]``, and the parabola lies in
+    their convex hull: with all three inside the hard stops, so is the whole
+    step's path, not only its ends.
+    """
+    legs = q[LEG_COORDINATES, :-1]
+    return legs + ca.repmat(dt, 2, 1) * dq_start[LEG_COORDINATES, :-1] / 2
+
+
+def add_stop_path(prob: OllieProblem, q, dq_start, dt) -> None:
+    """Keep every step's path of both legs inside their hard stops
+    (``settings.stop_path``, trapezoidal rule only: under Euler the path is
+    a straight line between nodes that already satisfy them).
+
+    Without it the ends of a step may sit inside the stops while the leg
+    passes one between them: the simulator's stop then catches a leg that the
+    reference lets pass, and the two part (docs/physical_fidelity.md, "The
+    legs' hard stops within a step").
+    """
+    if not prob.settings.stop_path or prob.settings.position_rule != "trapezoid":
+        return
+    points = stop_path_points(q, dq_start, dt)
+    prob.constraints.add("stop_path", points, 0.0, prob.params.leg_extension_max)
