@@ -140,16 +140,15 @@ def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     return np.where(resting, np.abs(normal_speed[1:]), 0.0)
 
 
-#: the prismatic legs' rows of q (back, front)
-LEG_COORDINATES = (8, 10)
-
-
 def step_start_velocity(ref: ReferenceMotion) -> np.ndarray:
-    """(N-1, Q) generalised velocity each step starts from: the node's own, or,
-    at an impact node, the one just after the impact (``impact_dq[:, 1]``)."""
-    start = np.array(ref["dq"][:-1], dtype=float)
-    for i, node in enumerate(np.atleast_1d(ref["impact_nodes"]).astype(int)):
-        start[node] = ref["impact_dq"][i, 1]
+    """(N, Q) generalised velocity each node's step starts from: the node's
+    own, or at an impact node the one just after the impact (``impact_dq[:,
+    1]``). Files without impact arrays and the paper's map (``--impact
+    paper``, impact after the step) start every step from ``dq``."""
+    start = np.array(ref["dq"], dtype=float)
+    if "impact_dq" in ref.arrays and ref.meta.get("settings", {}).get("impact", "board") != "paper":
+        for i, node in enumerate(np.atleast_1d(ref["impact_nodes"]).astype(int)):
+            start[node] = ref["impact_dq"][i, 1]
     return start
 
 
@@ -163,14 +162,14 @@ def stop_overshoot(ref: ReferenceMotion) -> np.ndarray:
     may still pass one between nodes; the simulator's stop then catches a leg
     the reference lets through (docs/physical_fidelity.md).
     """
-    from .model import SkaterParams
+    from .model import LEG_EXTENSIONS, SkaterParams
 
     p = SkaterParams.from_dict(ref.meta["params"])
     rule = ref.meta.get("settings", {}).get("position_rule", "euler")
     dt = np.diff(ref["t"])
-    start = step_start_velocity(ref)
+    start = step_start_velocity(ref)[:-1]
     worst = np.zeros(len(dt))
-    for j in LEG_COORDINATES:
+    for j in LEG_EXTENSIONS:
         r0, r1 = ref["q"][:-1, j], ref["q"][1:, j]
         lo, hi = np.minimum(r0, r1), np.maximum(r0, r1)
         if rule == "trapezoid":

@@ -47,6 +47,10 @@ NU = len(U_NAMES)
 U_DOF: tuple[int, ...] = (6, 7, 8, 9, 10)
 #: Which actuators are prismatic forces (the others are hinge torques).
 U_IS_FORCE: tuple[bool, ...] = (False, False, True, False, True)
+#: The prismatic legs (back, front): their extensions' rows of ``q`` and their
+#: forces' rows of ``u``.
+LEG_EXTENSIONS: tuple[int, ...] = (Q_NAMES.index("r_b"), Q_NAMES.index("r_f"))
+LEG_FORCES: tuple[int, ...] = (U_NAMES.index("F_b"), U_NAMES.index("F_f"))
 
 #: Rigid bodies, in the order used by reference files.
 BODY_NAMES: tuple[str, ...] = (

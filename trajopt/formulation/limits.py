@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ollie_env.model import LEG_EXTENSIONS, LEG_FORCES
 from trajopt.formulation.ollie_problem import OllieProblem
 
-#: rows of q, dq (and of the leg forces in u) that are the prismatic legs
-LEG_COORDINATES = [8, 10]
-LEG_FORCES = [2, 4]
+LEGS, LEG_EFFORTS = list(LEG_EXTENSIONS), list(LEG_FORCES)  # CasADi indexes by lists
 
 
 def add_human_limits(prob: OllieProblem, u, dq, wheel_heights, dt) -> None:
@@ -29,12 +28,12 @@ def add_human_limits(prob: OllieProblem, u, dq, wheel_heights, dt) -> None:
     if s.leg_power_max is not None:
         # a person's legs deliver limited power: |F_leg v_extension| <= P_max,
         # the force of node n over the step whose velocity is node n+1's
-        nxt = ca.horzcat(dq[LEG_COORDINATES, 1:], dq[LEG_COORDINATES, -1])
-        power = u[LEG_FORCES, :] * nxt * (prob.bw / s.leg_power_max)
+        nxt = ca.horzcat(dq[LEGS, 1:], dq[LEGS, -1])
+        power = u[LEG_EFFORTS, :] * nxt * (prob.bw / s.leg_power_max)
         C.add("leg_power", power, -1.0, 1.0)
     if s.leg_force_rate_max is not None:
         # a person's leg builds up and lets go of its force at a limited rate
-        change = (u[LEG_FORCES, 1:] - u[LEG_FORCES, :-1]) * prob.bw
+        change = (u[LEG_EFFORTS, 1:] - u[LEG_EFFORTS, :-1]) * prob.bw
         C.add("leg_force_rate", change / (ca.repmat(dt, 2, 1) * s.leg_force_rate_max), -1.0, 1.0)
     if s.wheel_descent_max is not None:
         # the legs may not drive the board into the ground faster than this
@@ -55,8 +54,8 @@ def stop_path_points(q, dq_start, dt):
     their convex hull: with all three inside the hard stops, so is the whole
     step's path, not only its ends.
     """
-    legs = q[LEG_COORDINATES, :-1]
-    return legs + ca.repmat(dt, 2, 1) * dq_start[LEG_COORDINATES, :-1] / 2
+    legs = q[LEGS, :-1]
+    return legs + ca.repmat(dt, 2, 1) * dq_start[LEGS, :-1] / 2
 
 
 def add_stop_path(prob: OllieProblem, q, dq_start, dt) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ollie_env import kinematics as kin
+from ollie_env import metrics
 from ollie_env.model import BODY_NAMES, SkaterParams, mean_wheel_spring_force
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
@@ -85,12 +86,7 @@ def eom_inputs(ref: ReferenceMotion) -> EomInputs:
     """:class:`EomInputs` of a reference, read off its arrays."""
     settings = ref.meta.get("settings", {})
     q, dq = ref["q"], ref["dq"]
-    start = dq.copy()
-    # the smooth step of an impact node starts from the velocity after the
-    # impact (files without impact arrays: the old order, impact after the step)
-    if "impact_dq" in ref.arrays and settings.get("impact", "board") != "paper":
-        for i, k in enumerate(ref["impact_nodes"].tolist()):
-            start[k] = ref["impact_dq"][i, 1]
+    start = metrics.step_start_velocity(ref)
     point = settings.get("eom_point", "start")
     q_eom, dq_eom = (a.T for a in eom_state(point, q.T, start.T, dq.T))
     force = ref["contact_force"]
