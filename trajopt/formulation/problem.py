@@ -248,10 +248,10 @@ def transcribe(
     wheel_gap_next = _next(gap[:2, :])
     C.at_least("foot_gap", above)
     if prob.design is None:
-        half = p.deck_length / 2
+        half = p.deck_length / 2 - s.foot_end_margin
         C.add("foot_on_deck", along, np.array([[-half], [0.0]]), np.array([[0.0], [half]]))
     else:  # the deck's ends move with its length
-        half = ca.repmat(prob.model.deck_length / 2, 1, N)
+        half = ca.repmat(prob.model.deck_length / 2 - s.foot_end_margin, 1, N)
         C.add("foot_on_deck", along, np.array([[-np.inf], [0.0]]), np.array([[0.0], [np.inf]]))
         C.at_least("foot_within_deck", ca.vertcat(along[0, :] + half, half - along[1, :]))
     mu = p.foot_friction

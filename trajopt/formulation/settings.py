@@ -108,6 +108,11 @@ class ProblemSettings:
     #: deck with no load, a contact no simulator resolves the same way)
     foot_clearance: float | None = None
     foot_touch_load: float = 30.0
+    #: least distance [m] of each foot's contact point (its centre of
+    #: pressure) from the deck's end on its side: a foot whose centre of
+    #: pressure sits on the deck's very end has half its sole over the edge,
+    #: and the simulator's foot slides off at the first millimetre of drift
+    foot_end_margin: float = 0.0
     #: a solved solve is solved again from its solution with ``foot_clearance``
     #: set to this [m] (None: one pass); the second pass is the one returned
     #: when it solves (trajopt.outputs.two_pass; the CLI, studies and benchmarks)
@@ -195,6 +200,10 @@ class ProblemSettings:
         if self.polish_foot_clearance is not None and not self.polish_foot_clearance > 0:
             raise ValueError(
                 f"polish_foot_clearance must be positive [m], got {self.polish_foot_clearance}"
+            )
+        if not (math.isfinite(self.foot_end_margin) and self.foot_end_margin >= 0):
+            raise ValueError(
+                f"foot_end_margin must be a distance >= 0 [m], got {self.foot_end_margin}"
             )
         if not self.foot_touch_load > 0:
             raise ValueError(f"foot_touch_load must be positive [N], got {self.foot_touch_load}")
@@ -469,6 +478,14 @@ def check_course(params: SkaterParams, s: ProblemSettings) -> None:
                 f"step_edge_x = {s.step_edge_x} m lies outside the course: it must be past "
                 f"the nose at the start ({nose_start:.3f} m) and before the tail at the "
                 f"end ({tail_end:.3f} m)"
+            )
+    reach = half - s.foot_end_margin  # farthest a foot's contact point may go from the centre
+    for name in ("back_foot_start", "front_foot_start", "feet_final"):
+        if abs(getattr(s, name)) > reach:
+            raise ValueError(
+                f"{name} = {getattr(s, name)} m lies within foot_end_margin "
+                f"({s.foot_end_margin} m) of the deck's end: the feet may reach "
+                f"+-{reach:.3f} m along the deck"
             )
     if s.final_back_wheel_x_min is not None and s.initial_speed_max == 0:
         if s.final_back_wheel_x_min > s.start_back_wheel_x + 0.5:
