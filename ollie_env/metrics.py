@@ -183,3 +183,39 @@ def stop_overshoot(ref: ReferenceMotion) -> np.ndarray:
         past = np.maximum(hi - p.leg_extension_max, 0.0) + np.maximum(-lo, 0.0)
         worst = np.maximum(worst, past)
     return worst
+
+
+def board_descent(ref: ReferenceMotion) -> dict[str, float]:
+    """How the board comes down from its highest point to the touchdown.
+
+    From the node where the lower wheel is highest (:func:`peak_wheel_height`)
+    to the node before :func:`peak_grf_bw`'s touchdown node: the time it
+    takes [s], the time a free fall from that height would take [s], the
+    board's vertical velocity at both ends [m/s, world frame, up positive],
+    their mean acceleration [m/s^2] and each foot's mean load over the
+    descent (the norm of its contact force, [N], back and front). A board
+    that falls freely descends at ``-gravity``. A board whose feet drive it
+    into the ground descends faster.
+    """
+    lower = np.min(wheel_gaps(ref), axis=1)
+    peak = int(np.argmax(lower))
+    touchdown = peak_grf_bw(ref)["touchdown_node"]
+    if touchdown <= peak + 1:
+        raise ValueError(f"no descent: the touchdown node {touchdown} follows the peak {peak}")
+    t, vy = ref["t"], ref["body_vel"][:, ref.body("board"), 1]
+    last = touchdown - 1
+    g = float(ref.meta.get("params", {}).get("gravity", 9.81))
+    feet = [ref.contact("back_foot"), ref.contact("front_foot")]
+    loads = np.linalg.norm(ref["contact_force"][peak:touchdown][:, feet], axis=2).mean(axis=0)
+    return {
+        "peak_node": peak,
+        "touchdown_node": int(touchdown),
+        "height": float(lower[peak]),
+        "duration": float(t[touchdown] - t[peak]),
+        "free_fall_duration": float(np.sqrt(2 * max(lower[peak], 0.0) / g)),
+        "vy_peak": float(vy[peak]),
+        "vy_touchdown": float(vy[last]),
+        "acceleration": float((vy[last] - vy[peak]) / (t[last] - t[peak])),
+        "back_foot_load": float(loads[0]),
+        "front_foot_load": float(loads[1]),
+    }
