@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ollie_env.atomic import write_text_atomic
-from ollie_env.metrics import board_descent, peak_grf_bw
+from ollie_env.metrics import board_descent, gravity, peak_grf_bw
 from ollie_env.reference import ReferenceError, ReferenceMotion
 
 HEADER = (
@@ -30,7 +30,7 @@ HEADER = (
 def row(path: Path) -> str:
     ref = ReferenceMotion.load(path)
     d = board_descent(ref)
-    g = float(ref.meta.get("params", {}).get("gravity", 9.81))
+    g = gravity(ref)
     return (
         f"| {path} | {d['height']:.2f} | {d['duration']:.3f} | {d['free_fall_duration']:.3f} "
         f"| {d['vy_peak']:+.1f} -> {d['vy_touchdown']:+.1f} | {d['acceleration'] / g:+.1f} "

@@ -57,12 +57,16 @@ def vertical_grf(ref: ReferenceMotion) -> np.ndarray:
     return ref["contact_force"][:, idx, 1].sum(axis=1)
 
 
+def gravity(ref: ReferenceMotion) -> float:
+    """The file's gravitational acceleration [m/s^2] (its model parameters; 9.81 without)."""
+    return float(ref.meta.get("params", {}).get("gravity", 9.81))
+
+
 def rider_body_weight(ref: ReferenceMotion) -> float:
     """BW of the rider [N] (board mass excluded), from the file's body masses."""
     masses = ref["body_mass"]
     rider = masses[[i for i, n in enumerate(ref["body_names"]) if n != "board"]].sum()
-    g = float(ref.meta.get("params", {}).get("gravity", 9.81))
-    return float(rider * g)
+    return float(rider * gravity(ref))
 
 
 def moving_average(x: np.ndarray, width: int = 3) -> np.ndarray:
@@ -204,7 +208,7 @@ def board_descent(ref: ReferenceMotion) -> dict[str, float]:
         raise ValueError(f"no descent: the touchdown node {touchdown} follows the peak {peak}")
     t, vy = ref["t"], ref["body_vel"][:, ref.body("board"), 1]
     last = touchdown - 1
-    g = float(ref.meta.get("params", {}).get("gravity", 9.81))
+    g = gravity(ref)
     feet = [ref.contact("back_foot"), ref.contact("front_foot")]
     loads = np.linalg.norm(ref["contact_force"][peak:touchdown][:, feet], axis=2).mean(axis=0)
     return {
