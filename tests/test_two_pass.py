@@ -106,6 +106,31 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
     assert [e.get("pass") for e in kept.stage_log].count(2) == 3
 
 
+def test_the_first_reading_is_the_settings_and_a_solved_one_ends_the_search(
+    first_pass, monkeypatch
+):
+    params, settings, first = first_pass
+    loads_first = dataclasses.replace(settings, polish_first_reading="loads")
+    assert two_pass.reading_order(loads_first) == ("loads", "gaps", "wheel loads")
+    assert two_pass.reading_order(settings) == ("gaps", "wheel loads", "loads")
+    readings = []
+
+    def solved_under_gaps(params, settings, reference, printer=None, schedule_reading="gaps"):
+        readings.append(schedule_reading)
+        solved = schedule_reading == "gaps"
+        return dataclasses.replace(first, success=solved, stage_log=[{"stage": "x"}])
+
+    monkeypatch.setattr(two_pass, "solve_warm", solved_under_gaps)
+    second = two_pass.second_pass(params, loads_first, dataclasses.replace(first), printer=None)
+    assert readings == ["loads", "gaps"] and second.solved
+    assert [e.get("schedule_reading") for e in second.stage_log if e.get("pass") == 2] == [
+        "loads",
+        "gaps",
+    ]
+    with pytest.raises(ValueError, match="polish_first_reading must be one of"):
+        build_settings("SO", {"polish_first_reading": "forces"})
+
+
 def test_one_pass_when_the_setting_is_off(first_pass):
     params, settings, first = first_pass
     off = dataclasses.replace(settings, polish_foot_clearance=None)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env.model import SkaterParams
-from trajopt.formulation.settings import ProblemSettings
+from trajopt.formulation.settings import SCHEDULE_READINGS, ProblemSettings
 
 EDGE_MARGIN = 0.3  # m: airborne points this close to a step-up edge may be on either side
 CONTACT_GAP = 1e-3  # m: a sketch point this close to its surface is in contact
@@ -30,7 +30,7 @@ LOAD_MIN = 1.0  # N: under a load reading, a contact that carries less is open
 #: how a schedule is read off a guess: "gaps" (wheels closed where they touch,
 #: feet by the sketch's pattern), "wheel loads" (wheels closed where they touch
 #: and carry load, feet by the pattern), "loads" (wheels and feet by their loads)
-READINGS = ("gaps", "wheel loads", "loads")
+READINGS = SCHEDULE_READINGS
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ OBJECTIVES = ("effort", "height")
 POSITION_RULES = ("euler", "trapezoid")
 #: where a node's equations of motion are evaluated (ProblemSettings.eom_point)
 EOM_POINTS = ("start", "midpoint")
+#: how a contact schedule is read off a guess (trajopt.formulation.schedule)
+SCHEDULE_READINGS = ("gaps", "wheel loads", "loads")
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,10 @@ class ProblemSettings:
     #: set to this [m] (None: one pass); the second pass is the one returned
     #: when it solves (trajopt.outputs.two_pass; the CLI, studies and benchmarks)
     polish_foot_clearance: float | None = 0.005
+    #: the schedule reading the second pass tries first; the others follow in
+    #: SCHEDULE_READINGS' order ("loads": the feet closed only where the first
+    #: pass loads them with foot_touch_load, so the rest must clear the deck)
+    polish_first_reading: str = "gaps"
     #: should no unscheduled stage converge, solve the scheduled problem again
     #: under the contacts of the best complementary, feasible iterate they
     #: passed, and keep it when it solves with a lower objective (an
@@ -143,19 +149,18 @@ class ProblemSettings:
             raise ValueError(f"manoeuvre must be one of {MANOEUVRES}, got {self.manoeuvre!r}")
         if self.impact in IMPACT_ALIASES:
             object.__setattr__(self, "impact", IMPACT_ALIASES[self.impact])
-        if self.impact not in IMPACT_MAPS:
-            raise ValueError(f"impact must be one of {IMPACT_MAPS}, got {self.impact!r}")
-        if self.position_rule not in POSITION_RULES:
-            raise ValueError(
-                f"position_rule must be one of {POSITION_RULES}, got {self.position_rule!r}"
-            )
-        if self.eom_point not in EOM_POINTS:
-            raise ValueError(f"eom_point must be one of {EOM_POINTS}, got {self.eom_point!r}")
+        for name, allowed in (
+            ("impact", IMPACT_MAPS),
+            ("position_rule", POSITION_RULES),
+            ("eom_point", EOM_POINTS),
+            ("objective", OBJECTIVES),
+            ("polish_first_reading", SCHEDULE_READINGS),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         if self.eom_point == "midpoint" and self.impact == "paper":
             # the paper's map acts after the step, so no step starts after the impact
             raise ValueError("eom_point=midpoint needs the system or board impact map")
-        if self.objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if self.objective == "height" and self.peak_node is None:
             raise ValueError("the height objective needs a peak_node (OD has none)")
         parse_design(self.design)  # a key that is not board geometry is an error

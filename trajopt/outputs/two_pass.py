@@ -40,8 +40,9 @@ def second_pass(
     ``result``'s reference with ``foot_clearance`` = ``polish_foot_clearance``,
     its scheduled stages reading their contacts off that solution by the gaps,
     then, should that not solve, with the wheels read off their loads, then
-    the feet too (:data:`trajopt.formulation.schedule.READINGS`). The first
-    that solves is returned (its ``problem.settings`` carry the clearance);
+    the feet too (:func:`reading_order`: ``settings.polish_first_reading``
+    first, then the rest of :data:`trajopt.formulation.schedule.READINGS`).
+    The first that solves is returned (its ``problem.settings`` carry the clearance);
     when none does, ``result`` is. The returned ``stage_log`` holds every
     stage of both passes (``"pass"`` 1 or 2; the second's with its
     ``"schedule_reading"``); ``wall_time`` and ``iterations`` count both.
@@ -55,7 +56,7 @@ def second_pass(
     log = [{"pass": 1, **entry} for entry in result.stage_log]
     wall, iterations = result.wall_time, result.iterations
     second = result
-    for reading in READINGS:
+    for reading in reading_order(settings):
         if printer:
             printer(f"second pass: foot_clearance {clearance:g} m, contacts read off the {reading}")
         second = solve_warm(params, polished, first, printer=printer, schedule_reading=reading)
@@ -71,6 +72,13 @@ def second_pass(
         printer("second pass: did not solve; the first pass's solution stands")
     chosen.stage_log, chosen.wall_time, chosen.iterations = log, wall, iterations
     return chosen
+
+
+def reading_order(settings: ProblemSettings) -> tuple[str, ...]:
+    """The schedule readings the second pass tries, in order:
+    ``settings.polish_first_reading``, then the others in :data:`READINGS`' order."""
+    first = settings.polish_first_reading
+    return (first, *(reading for reading in READINGS if reading != first))
 
 
 def first_pass_stages(settings: ProblemSettings) -> tuple[Stage, ...]:
