@@ -27,10 +27,10 @@ BACK_FOOT_OFF = (2, 3)  # nodes before and after the pop without back-foot force
 #: node n (the one that pairs with the gap at node n+1)
 SOLUTION_LOADS = "solution_loads"
 LOAD_MIN = 1.0  # N: under a load reading, a contact that carries less is open
-#: how a schedule is read off a guess: "gaps" (wheels closed where they touch,
-#: feet by the sketch's pattern), "wheel loads" (wheels closed where they touch
-#: and carry load, feet by the pattern), "loads" (wheels and feet by their loads)
-READINGS = SCHEDULE_READINGS
+# how a schedule is read off a guess (SCHEDULE_READINGS): "gaps" (wheels
+# closed where they touch, feet by the sketch's pattern), "wheel loads" (wheels
+# closed where they touch and carry load, feet by the pattern), "loads" (wheels
+# and feet by their loads)
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ class ContactSchedule:
 def schedule_from_guess(
     p: SkaterParams, s: ProblemSettings, guess: dict[str, np.ndarray], reading: str = "gaps"
 ) -> ContactSchedule:
-    """Read a contact schedule off a guess (``reading``: one of :data:`READINGS`).
+    """Read a contact schedule off a guess (``reading``: one of ``SCHEDULE_READINGS``).
 
     ``"gaps"`` reads the guess's kinematics: a wheel is closed where it
     touches the ground, and the feet follow the sketch's pattern (on the deck
@@ -68,8 +68,8 @@ def schedule_from_guess(
     closed where they carry ``LOAD_MIN`` (``foot_touch_load`` under
     ``foot_clearance``, below which a foot must clear the deck).
     """
-    if reading not in READINGS:
-        raise ValueError(f"schedule reading must be one of {READINGS}, got {reading!r}")
+    if reading not in SCHEDULE_READINGS:
+        raise ValueError(f"schedule reading must be one of {SCHEDULE_READINGS}, got {reading!r}")
     loads = guess.get(SOLUTION_LOADS)
     if reading != "gaps" and loads is None:
         raise ValueError(f"the {reading!r} schedule reading needs a guess from a solution")

@@ -20,8 +20,7 @@ from collections.abc import Callable
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
-from trajopt.formulation.schedule import READINGS
-from trajopt.formulation.settings import ProblemSettings
+from trajopt.formulation.settings import SCHEDULE_READINGS, ProblemSettings
 from trajopt.outputs.export import solution_reference
 from trajopt.solver.result import is_optimised
 from trajopt.solver.solve import SolveResult, resume, solve_cold, solve_warm
@@ -41,7 +40,7 @@ def second_pass(
     its scheduled stages reading their contacts off that solution by the gaps,
     then, should that not solve, with the wheels read off their loads, then
     the feet too (:func:`reading_order`: ``settings.polish_first_reading``
-    first, then the rest of :data:`trajopt.formulation.schedule.READINGS`).
+    first, then the rest of :data:`trajopt.formulation.settings.SCHEDULE_READINGS`).
     The first that solves is returned (its ``problem.settings`` carry the clearance);
     when none does, ``result`` is. The returned ``stage_log`` holds every
     stage of both passes (``"pass"`` 1 or 2; the second's with its
@@ -76,9 +75,9 @@ def second_pass(
 
 def reading_order(settings: ProblemSettings) -> tuple[str, ...]:
     """The schedule readings the second pass tries, in order:
-    ``settings.polish_first_reading``, then the others in :data:`READINGS`' order."""
+    ``settings.polish_first_reading``, then the others in :data:`SCHEDULE_READINGS`' order."""
     first = settings.polish_first_reading
-    return (first, *(reading for reading in READINGS if reading != first))
+    return (first, *(reading for reading in SCHEDULE_READINGS if reading != first))
 
 
 def first_pass_stages(settings: ProblemSettings) -> tuple[Stage, ...]:
