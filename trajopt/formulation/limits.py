@@ -1,6 +1,6 @@
-"""Rows that bound how the rider moves within a step: human limits (leg power,
-rate of force development, touchdown speed) and the legs' hard stops along
-each step's path.
+"""Rows that bound how the rider moves: human limits (leg power, rate of
+force development, touchdown speed, the rider's rise) and the legs' hard stops
+along each step's path.
 
 Each function adds its constraint rows to an
 :class:`~trajopt.formulation.ollie_problem.OllieProblem` being transcribed
@@ -12,15 +12,17 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ollie_env import kinematics as kin
 from ollie_env.model import LEG_EXTENSIONS, LEG_FORCES
 from trajopt.formulation.ollie_problem import OllieProblem
 
 LEGS, LEG_EFFORTS = list(LEG_EXTENSIONS), list(LEG_FORCES)  # CasADi indexes by lists
 
 
-def add_human_limits(prob: OllieProblem, u, dq, wheel_heights, dt) -> None:
+def add_human_limits(prob: OllieProblem, u, q, dq, wheel_heights, dt) -> None:
     """The optional human limits of ``prob.settings``: leg power, the legs'
-    rate of force development and the wheels' fastest descent.
+    rate of force development, the wheels' fastest descent and the rider's
+    least rise.
 
     ``wheel_heights`` (2, N) are the wheels' world heights [m]; ``dt`` (1, N-1).
     """
@@ -41,6 +43,15 @@ def add_human_limits(prob: OllieProblem, u, dq, wheel_heights, dt) -> None:
             wheel_heights[:, 1:] - wheel_heights[:, :-1] + ca.repmat(dt, 2, 1) * s.wheel_descent_max
         )
         C.at_least("wheel_descent", descent)
+    if s.rider_rise_min is not None:
+        # the rider jumps: the centre of mass, world frame, rises with the board
+        rise = rider_height(q[:, s.peak_node], prob) - rider_height(q[:, 0], prob)
+        C.at_least("rider_rise", rise - s.rider_rise_min)
+
+
+def rider_height(q_node, prob: OllieProblem):
+    """World height [m] of the rider's centre of mass (the board left out) at one node."""
+    return kin.centre_of_mass(q_node, prob.params, rider_only=True)[1]
 
 
 def stop_path_points(q, dq_start, dt):

@@ -237,7 +237,7 @@ def transcribe(
     pos_res = q[:, 1:] - q[:, :-1] - ca.repmat(dt, NQ, 1) * velocity
     C.equal("integrate_q", pos_res)
 
-    add_human_limits(prob, u, dq, gy[:2, :], dt)
+    add_human_limits(prob, u, q, dq, gy[:2, :], dt)
     add_stop_path(prob, q, dq_eom, dt)
 
     # ---------------- contacts ----------------

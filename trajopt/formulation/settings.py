@@ -98,6 +98,10 @@ class ProblemSettings:
     #: fastest descent [m/s] of either wheel over a step, world frame (None:
     #: speed_max); free fall from 0.5 m reaches 3.1 m/s
     wheel_descent_max: float | None = None
+    #: least rise [m] of the rider's centre of mass at peak_node above its
+    #: height at the first node (None: no bound): a rider who jumps, and whose
+    #: flight gives the board the time to fall
+    rider_rise_min: float | None = None
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
@@ -180,32 +184,20 @@ class ProblemSettings:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.leg_power_max is not None and not self.leg_power_max > 0:
-            raise ValueError(f"leg_power_max must be positive [W], got {self.leg_power_max}")
-        if self.leg_extension_rate_max is not None and not self.leg_extension_rate_max > 0:
-            raise ValueError(
-                f"leg_extension_rate_max must be positive [m/s], got {self.leg_extension_rate_max}"
-            )
-        if self.leg_force_rate_max is not None and not self.leg_force_rate_max > 0:
-            raise ValueError(
-                f"leg_force_rate_max must be positive [N/s], got {self.leg_force_rate_max}"
-            )
-        if self.wheel_descent_max is not None and not self.wheel_descent_max > 0:
-            raise ValueError(
-                f"wheel_descent_max must be positive [m/s], got {self.wheel_descent_max}"
-            )
-        if self.loaded_slip_max is not None and not self.loaded_slip_max > 0:
-            raise ValueError(f"loaded_slip_max must be positive [m/s], got {self.loaded_slip_max}")
-        if self.impact_foot_preload is not None and not self.impact_foot_preload > 0:
-            raise ValueError(
-                f"impact_foot_preload must be positive [N], got {self.impact_foot_preload}"
-            )
-        if self.foot_clearance is not None and not self.foot_clearance > 0:
-            raise ValueError(f"foot_clearance must be positive [m], got {self.foot_clearance}")
-        if self.polish_foot_clearance is not None and not self.polish_foot_clearance > 0:
-            raise ValueError(
-                f"polish_foot_clearance must be positive [m], got {self.polish_foot_clearance}"
-            )
+        for name, unit in (
+            ("leg_power_max", "W"),
+            ("leg_extension_rate_max", "m/s"),
+            ("leg_force_rate_max", "N/s"),
+            ("wheel_descent_max", "m/s"),
+            ("rider_rise_min", "m"),
+            ("loaded_slip_max", "m/s"),
+            ("impact_foot_preload", "N"),
+            ("foot_clearance", "m"),
+            ("polish_foot_clearance", "m"),
+        ):  # optional limits: None, or a positive number
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"{name} must be positive [{unit}], got {value}")
         if not (math.isfinite(self.foot_end_margin) and self.foot_end_margin >= 0):
             raise ValueError(
                 f"foot_end_margin must be a distance >= 0 [m], got {self.foot_end_margin}"
@@ -238,8 +230,9 @@ class ProblemSettings:
             )
         if self.min_wheel_height is not None and not 0 <= self.min_wheel_height <= 3:
             raise ValueError(f"min_wheel_height must lie in [0, 3] m, got {self.min_wheel_height}")
-        if self.min_wheel_height is not None and self.peak_node is None:
-            raise ValueError("min_wheel_height needs a peak_node")
+        for name in ("min_wheel_height", "rider_rise_min"):
+            if getattr(self, name) is not None and self.peak_node is None:
+                raise ValueError(f"{name} needs a peak_node")
         if not -0.4 <= self.back_foot_start <= 0.0:
             raise ValueError("back_foot_start must lie on the rear half of the deck [-0.4, 0]")
         if not 0.0 <= self.front_foot_start <= 0.4:
