@@ -1,6 +1,6 @@
 """Rows that bound how the rider moves: human limits (leg power, rate of
-force development, touchdown speed, the rider's rise) and the legs' hard stops
-along each step's path.
+force development, touchdown speed, the rider's rise, the feet's approach to
+the deck) and the legs' hard stops along each step's path.
 
 Each function adds its constraint rows to an
 :class:`~trajopt.formulation.ollie_problem.OllieProblem` being transcribed
@@ -47,6 +47,20 @@ def add_human_limits(prob: OllieProblem, u, q, dq, wheel_heights, dt) -> None:
         # the rider jumps: the centre of mass, world frame, rises with the board
         rise = rider_height(q[:, s.peak_node], prob) - rider_height(q[:, 0], prob)
         C.at_least("rider_rise", rise - s.rider_rise_min)
+
+
+def add_foot_approach(prob: OllieProblem, feet_gap_rate) -> None:
+    """Bound how fast each foot comes down onto the deck (``foot_approach_max``).
+
+    ``feet_gap_rate`` (2, N-1) is each foot's velocity along the deck's normal
+    relative to the deck [m/s] at the end of each step (positive: leaving).
+    A skater sets a foot down on the deck; one that stamps onto it from a
+    few centimetres strikes the 2 kg board with its 7.3 kg lower leg, and a
+    tracker a few millimetres off makes a different strike.
+    """
+    limit = prob.settings.foot_approach_max
+    if limit is not None:
+        prob.constraints.at_least("foot_approach", feet_gap_rate + limit)
 
 
 def rider_height(q_node, prob: OllieProblem):

@@ -28,7 +28,7 @@ from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
 from trajopt.formulation.dynamics import eom_functions, eom_state, mass_scale, step_velocity
 from trajopt.formulation.impact_nlp import add_impact
-from trajopt.formulation.limits import add_human_limits, add_stop_path
+from trajopt.formulation.limits import add_foot_approach, add_human_limits, add_stop_path
 from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
 from trajopt.formulation.schedule import ContactSchedule
@@ -266,6 +266,7 @@ def transcribe(
             -np.inf,
             0.0,
         )
+    add_foot_approach(prob, gap_rate_after[2:, :-1])
     if s.foot_clearance is not None:  # no foot rests on the deck unloaded
         margin = contacts.touch_or_clear(
             _next(above)[:, :-1], normal[:, :-1], s.foot_clearance, s.foot_touch_load / prob.bw

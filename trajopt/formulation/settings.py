@@ -105,6 +105,9 @@ class ProblemSettings:
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
+    #: fastest approach [m/s] of a foot to the deck, along the deck's normal
+    #: (None: speed_max): a foot set down rather than stamped
+    foot_approach_max: float | None = None
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -191,6 +194,7 @@ class ProblemSettings:
             ("wheel_descent_max", "m/s"),
             ("rider_rise_min", "m"),
             ("loaded_slip_max", "m/s"),
+            ("foot_approach_max", "m/s"),
             ("impact_foot_preload", "N"),
             ("foot_clearance", "m"),
             ("polish_foot_clearance", "m"),
