@@ -1,7 +1,9 @@
-"""Shared test fixtures: a format-valid reference without running a solve."""
+"""Shared test fixtures: a format-valid reference without running a solve, and
+the rows of one named constraint group of a transcribed problem."""
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from trajopt.formulation.problem import transcribe
@@ -20,3 +22,18 @@ def sketch_reference(manoeuvre: str = "SO"):
 
 def arrays_equal(a, b) -> bool:
     return set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def constraint_group(prob, name: str):
+    """``(expression, lower, upper)`` of the constraint group ``name`` of a
+    transcribed problem, or None where the problem has no such group."""
+    groups = [(e, lo, hi) for group, e, lo, hi in prob.constraints.groups if group == name]
+    if not groups:
+        return None
+    ((expr, lo, hi),) = groups
+    return expr, lo, hi
+
+
+def evaluate_rows(prob, expr, x) -> np.ndarray:
+    """The value of the expression ``expr`` at the packed variables ``x``."""
+    return np.asarray(ca.Function("rows", [prob.variables.vector()], [expr])(x))

@@ -8,11 +8,11 @@ rigid-body velocities), a path that does not go through the transcription.
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from tests.helpers import constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 
@@ -40,15 +40,15 @@ def _rows(overrides: dict, ref: ReferenceMotion):
     p, s = build_settings("SO", overrides)
     prob = transcribe(p, s)
     V = prob.variables
-    groups = [(e, lo, hi) for name, e, lo, hi in prob.constraints.groups if name == "foot_approach"]
-    if not groups:
+    group = constraint_group(prob, "foot_approach")
+    if group is None:
         return None
-    ((expr, lo, hi),) = groups
+    expr, lo, hi = group
     x = V.pack({"q": ref.arrays["q"].T, "dq": ref.arrays["dq"].T})
     values = V.unpack(x)
     np.testing.assert_allclose(values["q"], ref.arrays["q"].T, atol=1e-12)
     np.testing.assert_allclose(values["dq"], ref.arrays["dq"].T, atol=1e-12)
-    return np.asarray(ca.Function("rows", [V.vector()], [expr])(x)), lo, hi
+    return evaluate_rows(prob, expr, x), lo, hi
 
 
 def test_the_approach_rows_exist_only_with_the_setting():

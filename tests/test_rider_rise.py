@@ -8,11 +8,11 @@ transcription.
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from tests.helpers import constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 
@@ -30,10 +30,8 @@ def _rider_height(ref: ReferenceMotion) -> np.ndarray:
 
 
 def test_the_rise_rows_exist_only_with_the_setting():
-    names = {name for name, *_ in _problem({}).constraints.groups}
-    assert "rider_rise" not in names
-    names = {name for name, *_ in _problem({"rider_rise_min": "0.2"}).constraints.groups}
-    assert "rider_rise" in names
+    assert constraint_group(_problem({}), "rider_rise") is None
+    assert constraint_group(_problem({"rider_rise_min": "0.2"}), "rider_rise") is not None
 
 
 @pytest.mark.parametrize("least", [0.05, 0.3])
@@ -41,12 +39,10 @@ def test_the_rise_row_is_the_riders_rise_to_the_peak_node_less_the_bound(least):
     ref = ReferenceMotion.load(shipped_reference_path("SO"))
     prob = _problem({"rider_rise_min": str(least)})
     V, s = prob.variables, prob.settings
-    ((expr, lo, hi),) = [
-        (e, lo, hi) for name, e, lo, hi in prob.constraints.groups if name == "rider_rise"
-    ]
+    expr, lo, hi = constraint_group(prob, "rider_rise")
     x = V.pack({"q": ref.arrays["q"].T})
     np.testing.assert_allclose(V.unpack(x)["q"], ref.arrays["q"].T, atol=1e-12)
-    row = float(ca.Function("row", [V.vector()], [expr])(x))
+    row = float(evaluate_rows(prob, expr, x).item())
     height = _rider_height(ref)
     rise = height[s.peak_node] - height[0]
     assert 0.1 < rise < 0.2  # the shipped SO's rider rises about 15 cm by its peak node
