@@ -8,6 +8,7 @@ are NLP parameters, so IPOPT's derivatives are generated once.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -142,6 +143,24 @@ class Harvest:
     iteration: int
 
 
+#: BLAS threads of the OpenBLAS that IPOPT's MUMPS uses, unless the caller's
+#: environment sets OPENBLAS_NUM_THREADS itself. A solve's KKT systems are a
+#: few thousand rows, so a second thread gains no time (benchmarks/
+#: blas_threads.py), and the thread count changes the factorisations'
+#: round-off: one thread makes a solve's result independent of the machine's
+#: core count.
+SOLVER_BLAS_THREADS = "1"
+
+
+def pin_solver_threads() -> None:
+    """Set OPENBLAS_NUM_THREADS for IPOPT's linear algebra (where unset).
+
+    CasADi loads IPOPT's OpenBLAS with the first IPOPT solver of the process,
+    and OpenBLAS reads the variable once, then: this must run before that.
+    """
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", SOLVER_BLAS_THREADS)
+
+
 #: IPOPT's derivative functions, which CasADi would otherwise rebuild for
 #: every solver it creates (a solve creates up to eight):
 #: nlpsol's option for each, and the name of the function a solver holds
@@ -172,6 +191,7 @@ class CompiledNLP:
         the NLP as one call of an SX function: nlpsol then has no expression
         graph to sort again, and the values are the same function's.
         """
+        pin_solver_threads()
         if self.derivatives:
             solver = ca.nlpsol("ollie", "ipopt", self._wrapped(), {**opts, **self.derivatives})
             # CasADi caches the functions a solver derives (nlp_grad) only while

@@ -1,0 +1,42 @@
+"""The setting files shipped in ``configs/``: each one loads, reaches the
+problem for every manoeuvre, and is named in the docs that report it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from trajopt.formulation.problem import transcribe
+from trajopt.formulation.settings import MANOEUVRES, build_settings, load_config_file
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted((ROOT / "configs").glob("*.toml"))
+
+
+def test_configs_are_shipped():
+    assert CONFIGS, "configs/ holds no .toml file"
+
+
+@pytest.mark.parametrize("manoeuvre", MANOEUVRES)
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_config_builds_every_manoeuvre(path, manoeuvre):
+    overrides = load_config_file(path)
+    params, settings = build_settings(manoeuvre, overrides)
+    for key, value in overrides.items():
+        source = params if hasattr(params, key) else settings
+        assert getattr(source, key) == value, key
+    transcribe(params, settings)
+
+
+def test_compliant_wheels_adds_the_spring_and_the_bounds():
+    overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
+    rigid = {g for g, *_ in transcribe(*build_settings("SO", {})).constraints.groups}
+    compliant = {g for g, *_ in transcribe(*build_settings("SO", overrides)).constraints.groups}
+    assert {"wheel_law", "stop_path", "wheel_descent"} <= compliant - rigid
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_config_is_documented(path):
+    docs = (ROOT / "docs" / "physical_fidelity.md").read_text()
+    assert f"configs/{path.name}" in docs
