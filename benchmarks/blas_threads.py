@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--config", type=Path, help="TOML or YAML settings for every solve")
     parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
+    parser.add_argument("--keep", type=Path, help="folder to keep the solved references in")
     args = parser.parse_args(argv)
     if args.repeats < 1 or len(args.threads) < 2 or min(args.threads) < 1:
         raise SystemExit("error: --repeats >= 1 and at least two --threads counts >= 1")
@@ -89,12 +90,15 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: --config {args.config} not found")
     extra = ["--config", str(args.config.resolve())] if args.config else []
     rows = []
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for manoeuvre in args.manoeuvres:
             first: dict[str, np.ndarray] | None = None
             for repeat in range(args.repeats):
                 for threads in args.threads:
-                    out = Path(tmp) / f"{manoeuvre}_{threads}_{repeat}.npz"
+                    folder = args.keep if args.keep is not None else Path(tmp)
+                    out = folder / f"{manoeuvre}_{threads}_{repeat}.npz"
                     wall = solve_once(manoeuvre, threads, out, extra)
                     arrays = arrays_of(out)
                     first = arrays if first is None else first

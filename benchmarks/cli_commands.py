@@ -45,6 +45,11 @@ COMMANDS = [
         "python -m trajopt solve SO --impact paper --out {tmp}/refs/so_paper.npz",
         "does not solve (exit 1): eq. 7 leaves the tail falling",
     ),
+    (
+        "python -m trajopt solve SO --config configs/compliant_wheels.toml "
+        "--out {tmp}/refs/so_compliant.npz",
+        "solves (exit 0)",
+    ),
     ("python -m trajopt audit ollie_env/references/*.npz", "passes (exit 0)"),
     (
         "python -m trajopt check ollie_env/references/*.npz",
