@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
+from ollie_env.reference import ReferenceMotion  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES  # noqa: E402
 
 
@@ -45,11 +46,6 @@ def solve_once(manoeuvre: str, threads: int, out: Path, extra: list[str]) -> flo
     if done.returncode != 0:
         raise RuntimeError(f"{manoeuvre} with {threads} threads failed:\n{done.stderr[-2000:]}")
     return wall
-
-
-def arrays_of(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as data:
-        return {k: data[k] for k in data.files if k != "meta"}
 
 
 def identical(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
@@ -93,14 +89,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.keep is not None:
         args.keep.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
+        folder = args.keep if args.keep is not None else Path(tmp)
         for manoeuvre in args.manoeuvres:
             first: dict[str, np.ndarray] | None = None
             for repeat in range(args.repeats):
                 for threads in args.threads:
-                    folder = args.keep if args.keep is not None else Path(tmp)
                     out = folder / f"{manoeuvre}_{threads}_{repeat}.npz"
                     wall = solve_once(manoeuvre, threads, out, extra)
-                    arrays = arrays_of(out)
+                    arrays = ReferenceMotion.load(out).arrays
                     first = arrays if first is None else first
                     row = {"manoeuvre": manoeuvre, "threads": threads, "repeat": repeat}
                     row.update(wall=wall, identical=identical(first, arrays))
