@@ -62,9 +62,16 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict:
-    """Solve one (variant, seed) and measure its reference in the simulator ``config``."""
-    manoeuvre, label, overrides, seed, config = job
+def kept_path(folder: Path, manoeuvre: str, label: str, seed: int | None) -> Path:
+    """Where ``--keep`` writes the reference of one (variant, seed)."""
+    slug = "".join(c if c.isalnum() else "_" for c in label.lower()).strip("_") or "defaults"
+    return folder / f"{manoeuvre.lower()}_{slug}_{'default' if seed is None else seed}.npz"
+
+
+def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig, Path | None]) -> dict:
+    """Solve one (variant, seed) and measure its reference in the simulator
+    ``config``; keep it in the folder ``keep`` when one is given."""
+    manoeuvre, label, overrides, seed, config, keep = job
     params, settings = build_settings(manoeuvre, overrides)
     start = time.perf_counter()
     result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
@@ -75,6 +82,8 @@ def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig]) -> dict
     row["wall_time"] = time.perf_counter() - start
     if not row["solved"]:
         return row
+    if keep is not None:
+        ref.save(kept_path(keep, manoeuvre, label, seed))
     tracking = check_reference(ref, config=config)[1]
     one_step = one_step_summary(ref, config)
     grf = peak_grf_bw(ref)
@@ -148,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="the simulator's SimConfig.contact_reach for the measurements, m",
     )
+    parser.add_argument("--keep", type=Path, help="folder to keep each solved reference in")
     args = parser.parse_args(argv)
     if args.seeds < 0 or args.jobs < 1:
         raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
@@ -164,7 +174,13 @@ def main(argv: list[str] | None = None) -> int:
         except (KeyError, TypeError, ValueError) as exc:
             raise SystemExit(f"error: --variant {label!r}: {exc}") from None
     seeds = [None, *range(args.seeds)]
-    jobs = [(args.manoeuvre, label, o, seed, config) for label, o in variants for seed in seeds]
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    jobs = [
+        (args.manoeuvre, label, o, seed, config, args.keep)
+        for label, o in variants
+        for seed in seeds
+    ]
     rows = []
     pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
     try:

@@ -34,6 +34,9 @@ def test_compliant_wheels_adds_the_spring_and_the_bounds():
     rigid = {g for g, *_ in transcribe(*build_settings("SO", {})).constraints.groups}
     compliant = {g for g, *_ in transcribe(*build_settings("SO", overrides)).constraints.groups}
     assert {"wheel_law", "stop_path", "wheel_descent"} <= compliant - rigid
+    # and the landing's tighter slip limit, from the peak on
+    settings = build_settings("SO", overrides)[1]
+    assert settings.landing_slip_max < settings.loaded_slip_max
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from ollie_env.reference import ReferenceMotion
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location(
     "fidelity_seeds", ROOT / "benchmarks/fidelity_seeds.py"
@@ -33,11 +35,9 @@ def test_variants_parse_and_bad_ones_fail_before_any_solve(tmp_path):
 
 
 def test_one_solve_is_measured_like_the_check(tmp_path):
-    out = tmp_path / "od.md"
-    assert (
-        fidelity.main(["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", "--out", str(out)])
-        == 0
-    )
+    out, keep = tmp_path / "od.md", tmp_path / "kept"
+    argv = ["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", "--out", str(out)]
+    assert fidelity.main([*argv, "--keep", str(keep)]) == 0
     (row,) = json.loads(out.with_suffix(".json").read_text())
     assert row["solved"] and row["ollie"]
     assert 0 < row["board_rms"] < 0.03 and row["one_step_max"] < 1.0
@@ -45,6 +45,10 @@ def test_one_solve_is_measured_like_the_check(tmp_path):
     # OD's default solve ends with its own contact sequence: the table counts it
     assert row["contact_sequence"] == "optimised"
     assert out.read_text().splitlines()[-1].split("|")[8].strip() == "1/1"
+    # --keep writes the solved reference, the one the row measured
+    (kept,) = keep.iterdir()
+    assert kept == fidelity.kept_path(keep, "OD", "d", None) and kept.name == "od_d_default.npz"
+    assert ReferenceMotion.load(kept).meta["solver"]["solved"]
 
 
 def test_a_bad_variant_fails_before_any_solve(tmp_path):

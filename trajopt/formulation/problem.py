@@ -113,6 +113,20 @@ def _next(x):
     return ca.horzcat(x[:, 1:], x[:, -1])
 
 
+def _slip_limits(s: ProblemSettings, n: int) -> float | np.ndarray:
+    """Each node's limit [m/s] on a loaded foot's slip: ``loaded_slip_max``,
+    tightened to ``landing_slip_max`` from ``peak_node`` on (a (2, n) array
+    then; a number while the limit is the same at every node)."""
+    loose = 2 * s.speed_max  # slip_pos + slip_neg never reaches it: no limit
+    every = loose if s.loaded_slip_max is None else s.loaded_slip_max
+    if s.landing_slip_max is None:
+        return every
+    limit = np.full((2, n), float(every))
+    first = 0 if s.peak_node is None else s.peak_node
+    limit[:, first:] = np.minimum(limit[:, first:], s.landing_slip_max)
+    return limit
+
+
 def transcribe(
     p: SkaterParams, s: ProblemSettings, schedule: ContactSchedule | None = None
 ) -> OllieProblem:
@@ -257,15 +271,11 @@ def transcribe(
     mu = p.foot_friction
     C.equal("slip_split", slip_after - (slip_pos - slip_neg))
     C.at_least("friction_cone", contacts.friction_cone(mu, normal, fric_pos, fric_neg))
-    if s.loaded_slip_max is not None:
+    if s.loaded_slip_max is not None or s.landing_slip_max is not None:
         # a loaded foot drags over the grip tape, it does not skid across it:
         # N (|slip| - limit) <= 0, the slip being that of the force's step
-        C.add(
-            "loaded_slip",
-            normal * (slip_pos + slip_neg - s.loaded_slip_max),
-            -np.inf,
-            0.0,
-        )
+        limit = _slip_limits(s, N)
+        C.add("loaded_slip", normal * (slip_pos + slip_neg - limit), -np.inf, 0.0)
     add_foot_approach(prob, gap_rate_after[2:, :-1])
     if s.foot_clearance is not None:  # no foot rests on the deck unloaded
         margin = contacts.touch_or_clear(

@@ -105,6 +105,9 @@ class ProblemSettings:
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
+    #: a tighter limit [m/s] on that slip from peak_node on (every node where
+    #: there is none): feet that land where they stay, not wide and sliding in
+    landing_slip_max: float | None = None
     #: fastest approach [m/s] of a foot to the deck, along the deck's normal
     #: (None: speed_max): a foot set down rather than stamped
     foot_approach_max: float | None = None
@@ -194,6 +197,7 @@ class ProblemSettings:
             ("wheel_descent_max", "m/s"),
             ("rider_rise_min", "m"),
             ("loaded_slip_max", "m/s"),
+            ("landing_slip_max", "m/s"),
             ("foot_approach_max", "m/s"),
             ("impact_foot_preload", "N"),
             ("foot_clearance", "m"),
