@@ -32,10 +32,10 @@ def test_config_builds_every_manoeuvre(path, manoeuvre):
 def test_compliant_wheels_adds_the_spring_and_the_bounds():
     overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
     rigid = {g for g, *_ in transcribe(*build_settings("SO", {})).constraints.groups}
-    compliant = {g for g, *_ in transcribe(*build_settings("SO", overrides)).constraints.groups}
+    params, settings = build_settings("SO", overrides)
+    compliant = {g for g, *_ in transcribe(params, settings).constraints.groups}
     assert {"wheel_law", "stop_path", "wheel_descent"} <= compliant - rigid
     # and the landing's tighter slip limit, from the peak on
-    settings = build_settings("SO", overrides)[1]
     assert settings.landing_slip_max < settings.loaded_slip_max
 
 
