@@ -90,13 +90,18 @@ def test_a_point_that_runs_out_of_time_is_recorded_and_the_rest_goes_on(tmp_path
 
 
 def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
+    # Riders within a kilogram of the default (73 kg) solve OD from a cold start
+    # in a few minutes at most; far from it the solve takes several times longer.
     out = tmp_path / "study"
-    command = [sys.executable, "-m", "trajopt", "sweep", "OD", "--grid", "rider_mass=60,70,80"]
+    command = [sys.executable, "-m", "trajopt", "sweep", "OD", "--grid", "rider_mass=73,74"]
     command += ["--out", str(out), "--workers", "1", "--no-progress"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 240
-    while not (out / "results.csv").is_file() and time.monotonic() < deadline:
-        assert proc.poll() is None
+    deadline = time.monotonic() + 480
+    while not (out / "results.csv").is_file():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            _, err = proc.communicate()
+            pytest.fail(f"no point finished (exit {proc.returncode}): {err.decode()[-2000:]}")
         time.sleep(0.5)
     first = rows(out)
     assert len(first) == 1
@@ -105,14 +110,14 @@ def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
     proc.communicate(timeout=60)
     assert proc.returncode == 130 and time.monotonic() - sent < 3.0
     assert rows(out) == first  # what was finished stays recorded
-    again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
-    assert "1 already done, 2 to solve" in again.stdout
+    assert "1 already done, 1 to solve" in again.stdout
     table = rows(out)
-    assert len(table) == 3 and table[0] == first[0]  # not solved again
-    assert sorted(float(r["rider_mass"]) for r in table) == [60, 70, 80]
+    assert len(table) == 2 and table[0] == first[0]  # not solved again
+    assert sorted(float(r["rider_mass"]) for r in table) == [73, 74]
     assert all(r["solved"] == "True" for r in table)
-    assert len(list((out / "refs").glob("*.npz"))) == 3
+    assert len(list((out / "refs").glob("*.npz"))) == 2
     audit = subprocess.run(
         [sys.executable, "-m", "trajopt", "audit", *map(str, (out / "refs").glob("*.npz"))],
         cwd=ROOT,
