@@ -64,6 +64,10 @@ COMMANDS = [
         "writes the GIF; exit 0 (SO meets the tracking targets)",
     ),
     (
+        "python -m trajopt check --events ollie_env/references/*.npz",
+        "prints the table and the missed events (none); exit 0",
+    ),
+    (
         "python -m trajopt report ollie_env/references/*.npz --out {tmp}/report/all/",
         "writes the report (exit 0)",
     ),

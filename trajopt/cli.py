@@ -95,6 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(the per-node velocity defect)",
     )
     check.add_argument(
+        "--events",
+        action="store_true",
+        help="also list each contact event the tracking replay misses, with the "
+        "reference's gaps and forces around it",
+    )
+    check.add_argument(
         "--contact-reach",
         type=float,
         default=0.0,
@@ -290,6 +296,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from ollie_env.replay import TrackingGains, replay
     from ollie_env.sim import SimConfig
     from trajopt.outputs.check import (
+        EVENT_TARGET,
         ONE_STEP_MAX,
         ONE_STEP_P90,
         check_reference,
@@ -298,6 +305,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         one_step_summary,
         write_replay_gif,
     )
+    from trajopt.outputs.event_misses import event_misses, format_event_misses
 
     gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd, args.pd_rate)
     config = SimConfig(contact_reach=args.contact_reach)
@@ -313,11 +321,15 @@ def cmd_check(args: argparse.Namespace) -> int:
             summary = one_step_summary(ref, config)
             print(format_one_step(summary))
             failed = failed or not summary.meets_targets
+        run = replay(ref, gains, config) if args.events or args.video is not None else None
+        if args.events:
+            print("  events the tracking replay misses:")
+            print(format_event_misses(event_misses(ref, run, EVENT_TARGET)))
         if args.video is not None:
             target = args.video
             if len(args.references) > 1 or args.video.suffix == "":
                 target = args.video / f"{Path(path).stem}_tracking.gif"
-            write_replay_gif(ref, replay(ref, gains, config), target, f"{ref.manoeuvre} tracking")
+            write_replay_gif(ref, run, target, f"{ref.manoeuvre} tracking")
             print(f"wrote {target}")
     print(
         "targets (tracking): board RMS <= 3 cm, every contact event within 2 nodes, ollie succeeded"
