@@ -118,15 +118,23 @@ def reference_touching(ref: ReferenceMotion) -> dict[str, np.ndarray]:
     }
 
 
-def replay_touching(run: Replay) -> dict[str, np.ndarray]:
+def replay_gaps(run: Replay) -> dict[str, np.ndarray]:
+    """Each contact's gap in the replay [m], (N,): the wheels and the tail over
+    the ground, the feet over the deck."""
     return {
-        "back_wheel": run.wheel_gap[:, 0] < CONTACT_TOL,
-        "front_wheel": run.wheel_gap[:, 1] < CONTACT_TOL,
+        "back_wheel": run.wheel_gap[:, 0],
+        "front_wheel": run.wheel_gap[:, 1],
         # the deck's collision surface sits DECK_RADIUS below the deck line
-        "tail": (run.tail_gap < DECK_RADIUS + CONTACT_TOL) | run.tail_struck,
-        "back_foot": run.foot_gap[:, 0] < CONTACT_TOL,
-        "front_foot": run.foot_gap[:, 1] < CONTACT_TOL,
+        "tail": run.tail_gap - DECK_RADIUS,
+        "back_foot": run.foot_gap[:, 0],
+        "front_foot": run.foot_gap[:, 1],
     }
+
+
+def replay_touching(run: Replay) -> dict[str, np.ndarray]:
+    touching = {name: gap < CONTACT_TOL for name, gap in replay_gaps(run).items()}
+    touching["tail"] |= run.tail_struck  # sub-step strikes, caught by the callback
+    return touching
 
 
 def one_step_defects(ref: ReferenceMotion, config: SimConfig | None = None) -> np.ndarray:

@@ -293,13 +293,13 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ollie_env.replay import TrackingGains, replay
+    from ollie_env.replay import TrackingGains
     from ollie_env.sim import SimConfig
     from trajopt.outputs.check import (
         EVENT_TARGET,
         ONE_STEP_MAX,
         ONE_STEP_P90,
-        check_reference,
+        check_replays,
         format_one_step,
         format_rows,
         one_step_summary,
@@ -314,14 +314,13 @@ def cmd_check(args: argparse.Namespace) -> int:
     failed = False
     for path in args.references:
         ref = ReferenceMotion.load(path)
-        rows = check_reference(ref, gains, config)
+        rows, run = check_replays(ref, gains, config)
         print(format_rows(str(path), rows))
         failed = failed or not rows[-1].meets_targets
         if args.one_step:
             summary = one_step_summary(ref, config)
             print(format_one_step(summary))
             failed = failed or not summary.meets_targets
-        run = replay(ref, gains, config) if args.events or args.video is not None else None
         if args.events:
             print("  events the tracking replay misses:")
             print(format_event_misses(event_misses(ref, run, EVENT_TARGET)))

@@ -171,14 +171,20 @@ def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
     )
 
 
+def check_replays(
+    ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
+) -> tuple[list[CheckRow], Replay]:
+    """The rows of :func:`check_reference` and the tracking replay they were read off."""
+    tracking = replay(ref, gains or PHYSICS_RATE_GAINS, config)
+    rows = [evaluate(ref, replay(ref, None, config), "open loop")]
+    return rows + [evaluate(ref, tracking, "tracking")], tracking
+
+
 def check_reference(
     ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
 ) -> list[CheckRow]:
     """The open-loop and tracking replays of ``ref`` (``config``: the check's ``SimConfig()``)."""
-    return [
-        evaluate(ref, replay(ref, None, config), "open loop"),
-        evaluate(ref, replay(ref, gains or PHYSICS_RATE_GAINS, config), "tracking"),
-    ]
+    return check_replays(ref, gains, config)[0]
 
 
 def format_rows(name: str, rows: list[CheckRow]) -> str:

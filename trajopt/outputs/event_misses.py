@@ -25,9 +25,9 @@ from ollie_env.replay import (
     contact_events,
     event_errors,
     reference_touching,
+    replay_gaps,
     replay_touching,
 )
-from ollie_env.sim_build import DECK_RADIUS
 from trajopt.outputs.check import EVENT_TARGET
 
 #: nodes shown either side of a missed event
@@ -46,17 +46,6 @@ class EventMiss:
     ref_gap: np.ndarray  # (W,) m
     ref_force: np.ndarray  # (W,) N, magnitude of the contact force over the step from the node
     replay_gap: np.ndarray  # (W,) m
-
-
-def replay_gaps(run: Replay) -> dict[str, np.ndarray]:
-    """Each contact's gap in the replay [m], (N,), as the check's touching test reads it."""
-    return {
-        "back_wheel": run.wheel_gap[:, 0],
-        "front_wheel": run.wheel_gap[:, 1],
-        "tail": run.tail_gap - DECK_RADIUS,  # the deck's collision surface sits this far below
-        "back_foot": run.foot_gap[:, 0],
-        "front_foot": run.foot_gap[:, 1],
-    }
 
 
 def event_misses(ref: ReferenceMotion, run: Replay, target: int = EVENT_TARGET) -> list[EventMiss]:
