@@ -16,6 +16,8 @@ from tests.helpers import constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 
+FEET = ("back_foot", "front_foot")
+
 
 def _point_velocity(ref: ReferenceMotion, body: str, point: np.ndarray) -> np.ndarray:
     """(N, 2) world velocity [m/s] of the points ``point`` (N, 2) fixed on ``body``."""
@@ -71,3 +73,26 @@ def test_the_approach_rows_are_the_feet_normal_speed_at_each_steps_end_plus_the_
 def test_a_bound_that_is_not_a_speed_is_refused():
     with pytest.raises(ValueError, match=r"foot_approach_max must be positive \[m/s\]"):
         build_settings("SO", {"foot_approach_max": "-1"})
+
+
+def test_with_an_approach_time_the_bound_grows_with_the_feet_gap():
+    # -v <= v_max + gap / T at each step's end: the gap is the file's own
+    # contact_gap of each foot, the speed its bodies' (not the transcription's)
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    rows, lo, hi = _rows({"foot_approach_max": "0.5", "foot_approach_time": "0.02"}, ref)
+    speed = _feet_normal_speed(ref)
+    gap = np.column_stack([ref["contact_gap"][:, ref.contact(f)] for f in FEET])
+    np.testing.assert_allclose(rows, speed[1:].T + 0.5 + gap[1:].T / 0.02, atol=1e-9)
+    assert np.all(lo == 0.0) and np.all(np.isinf(hi))
+    # a foot well clear of the deck gains room: where the gap exceeds 1 cm the
+    # row is at least 0.5 m/s looser than without the time
+    plain, _, _ = _rows({"foot_approach_max": "0.5"}, ref)
+    clear = gap[1:].T > 0.01
+    assert clear.any() and np.all(rows[clear] - plain[clear] >= 0.5 - 1e-9)
+
+
+def test_an_approach_time_without_an_approach_speed_is_refused():
+    with pytest.raises(ValueError, match="foot_approach_time needs foot_approach_max"):
+        build_settings("SO", {"foot_approach_time": "0.02"})
+    with pytest.raises(ValueError, match=r"foot_approach_time must be positive \[s\]"):
+        build_settings("SO", {"foot_approach_max": "0.5", "foot_approach_time": "0"})

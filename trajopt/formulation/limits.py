@@ -49,18 +49,26 @@ def add_human_limits(prob: OllieProblem, u, q, dq, wheel_heights, dt) -> None:
         C.at_least("rider_rise", rise - s.rider_rise_min)
 
 
-def add_foot_approach(prob: OllieProblem, feet_gap_rate) -> None:
+def add_foot_approach(prob: OllieProblem, feet_gap_rate, feet_gap) -> None:
     """Bound how fast each foot comes down onto the deck (``foot_approach_max``).
 
     ``feet_gap_rate`` (2, N-1) is each foot's velocity along the deck's normal
-    relative to the deck [m/s] at the end of each step (positive: leaving).
+    relative to the deck [m/s] at the end of each step (positive: leaving),
+    ``feet_gap`` (2, N-1) its height above the deck there [m].
     A skater sets a foot down on the deck; one that stamps onto it from a
     few centimetres strikes the 2 kg board with its 7.3 kg lower leg, and a
-    tracker a few millimetres off makes a different strike.
+    tracker a few millimetres off makes a different strike. With
+    ``foot_approach_time`` = T the bound grows with the gap, ``-v <= v_max +
+    gap / T``: a foot high above the deck may come down fast, and it slows
+    as it nears the deck, to arrive at ``v_max`` at most.
     """
-    limit = prob.settings.foot_approach_max
-    if limit is not None:
-        prob.constraints.at_least("foot_approach", feet_gap_rate + limit)
+    s = prob.settings
+    if s.foot_approach_max is None:
+        return
+    margin = feet_gap_rate + s.foot_approach_max
+    if s.foot_approach_time is not None:
+        margin = margin + feet_gap / s.foot_approach_time
+    prob.constraints.at_least("foot_approach", margin)
 
 
 def rider_height(q_node, prob: OllieProblem):

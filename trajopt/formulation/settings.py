@@ -109,8 +109,10 @@ class ProblemSettings:
     #: there is none): feet that land where they stay, not wide and sliding in
     landing_slip_max: float | None = None
     #: fastest approach [m/s] of a foot to the deck, along the deck's normal
-    #: (None: speed_max): a foot set down rather than stamped
+    #: (None: speed_max): a foot set down rather than stamped; with
+    #: foot_approach_time [s] it may add its gap over that time (it slows as it nears)
     foot_approach_max: float | None = None
+    foot_approach_time: float | None = None
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -120,10 +122,8 @@ class ProblemSettings:
     #: deck with no load, a contact no simulator resolves the same way)
     foot_clearance: float | None = None
     foot_touch_load: float = 30.0
-    #: least distance [m] of each foot's contact point (its centre of
-    #: pressure) from the deck's end on its side: a foot whose centre of
-    #: pressure sits on the deck's very end has half its sole over the edge,
-    #: and the simulator's foot slides off at the first millimetre of drift
+    #: least distance [m] of each foot's centre of pressure from the deck's end on its side: a
+    #: foot on the very end has half its sole over the edge, and slides off at the first drift
     foot_end_margin: float = 0.0
     #: a solved solve is solved again from its solution with ``foot_clearance``
     #: set to this [m] (None: one pass); the second pass is the one returned
@@ -133,11 +133,9 @@ class ProblemSettings:
     #: SCHEDULE_READINGS' order ("loads": the feet closed only where the first
     #: pass loads them with foot_touch_load, so the rest must clear the deck)
     polish_first_reading: str = "gaps"
-    #: should no unscheduled stage converge, solve the scheduled problem again
-    #: under the contacts of the best complementary, feasible iterate they
-    #: passed, and keep it when it solves with a lower objective (an
-    #: optimised contact sequence more often, but motions the simulator
-    #: tracks worse: docs/physical_fidelity.md, "Harvesting")
+    #: should no unscheduled stage converge, solve the scheduled problem again under the
+    #: contacts of the best complementary, feasible iterate they passed, kept if its objective
+    #: is lower (optimised sequences more often, tracked worse: physical_fidelity.md, Harvesting)
     polish_harvest: bool = False
     #: weight of J_S, each wheel's and foot's load times its normal velocity
     #: squared at the end of the load's step, over time [per BW (m/s)^2 s].
@@ -199,6 +197,7 @@ class ProblemSettings:
             ("loaded_slip_max", "m/s"),
             ("landing_slip_max", "m/s"),
             ("foot_approach_max", "m/s"),
+            ("foot_approach_time", "s"),
             ("impact_foot_preload", "N"),
             ("foot_clearance", "m"),
             ("polish_foot_clearance", "m"),
@@ -206,6 +205,8 @@ class ProblemSettings:
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise ValueError(f"{name} must be positive [{unit}], got {value}")
+        if self.foot_approach_time is not None and self.foot_approach_max is None:
+            raise ValueError("foot_approach_time needs foot_approach_max (a foot's arrival speed)")
         if not (math.isfinite(self.foot_end_margin) and self.foot_end_margin >= 0):
             raise ValueError(
                 f"foot_end_margin must be a distance >= 0 [m], got {self.foot_end_margin}"
