@@ -11,12 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ollie_env.model import FEET
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from tests.helpers import constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
-
-FEET = ("back_foot", "front_foot")
 
 
 def _point_velocity(ref: ReferenceMotion, body: str, point: np.ndarray) -> np.ndarray:

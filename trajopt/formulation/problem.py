@@ -276,10 +276,11 @@ def transcribe(
         # N (|slip| - limit) <= 0, the slip being that of the force's step
         limit = _slip_limits(s, N)
         C.add("loaded_slip", normal * (slip_pos + slip_neg - limit), -np.inf, 0.0)
-    add_foot_approach(prob, gap_rate_after[2:, :-1], _next(above)[:, :-1])
+    above_after = _next(above)[:, :-1]  # each foot's gap at its load's step's end
+    add_foot_approach(prob, gap_rate_after[2:, :-1], above_after)
     if s.foot_clearance is not None:  # no foot rests on the deck unloaded
         margin = contacts.touch_or_clear(
-            _next(above)[:, :-1], normal[:, :-1], s.foot_clearance, s.foot_touch_load / prob.bw
+            above_after, normal[:, :-1], s.foot_clearance, s.foot_touch_load / prob.bw
         )
         C.at_least("foot_touch_or_clear", margin)
     # the smooth Coulomb law of the scheduled stages that smooth friction:
