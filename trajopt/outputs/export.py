@@ -12,6 +12,7 @@ from ollie_env.reference import FORMAT_NAME, FORMAT_VERSION, ReferenceMotion
 from trajopt.formulation.dynamics import eom_state
 from trajopt.formulation.impact import FOOT_ROWS, IMPACT_CONTACTS
 from trajopt.formulation.settings import ProblemSettings
+from trajopt.outputs.provenance import platform_record
 
 CONTACT_NAMES = GROUND_POINTS + FEET
 
@@ -127,6 +128,7 @@ def reference_from_values(
         "params": p.to_dict(),
         "settings": s.to_dict(),
         "solver": stats,
+        "platform": platform_record(),
         "units": "SI; forces on the contact owner from the surface; world frame x forward, y up",
     }
     return ReferenceMotion(arrays, meta)
