@@ -14,10 +14,16 @@ replay, the one-step defects, the peak GRFs), beside the shipped reference.
         --out benchmarks/results/roundoff_spread.md
     python benchmarks/roundoff_spread.py SO --config configs/compliant_wheels.toml \
         --out benchmarks/results/roundoff_spread_compliant.md
+    python benchmarks/roundoff_spread.py SO RO OD OU --start-grid 32 --jobs 2 \
+        --out benchmarks/results/roundoff_spread_grid.md
 
 ``--config FILE`` and ``--set KEY=VALUE`` change the settings of every solve
 (the shipped reference's row is then only a landmark: it was made with the
 defaults).
+
+``--start-grid BITS`` rounds every number IPOPT is given to BITS significand
+bits (``trajopt.solver.grid``); with it every core type should give the same
+arrays.
 
 It is a measure of how much a default solve's outcome is the model's and how
 much the machine's: a result that holds under every core type does not hang
@@ -92,11 +98,17 @@ def solver_facts(path: Path) -> dict:
     }
 
 
-def worker(manoeuvre: str, core: str, keep: Path, overrides: dict[str, str]) -> dict:
+def worker(
+    manoeuvre: str, core: str, keep: Path, overrides: dict[str, str], grid: int | None = None
+) -> dict:
     """Solve and measure one (manoeuvre, core type) in this process (the
-    core type was set in its environment before NumPy loaded)."""
+    core type was set in its environment before NumPy loaded; ``grid``: the
+    start grid's bits, trajopt.solver.grid)."""
     from benchmarks.fidelity_seeds import kept_path, run_one
     from ollie_env.sim import SimConfig
+    from trajopt.solver.grid import set_start_grid_bits
+
+    set_start_grid_bits(grid)
 
     row = run_one((manoeuvre, core, overrides, None, SimConfig(), keep))
     path = kept_path(keep, manoeuvre, core, None)
@@ -105,7 +117,9 @@ def worker(manoeuvre: str, core: str, keep: Path, overrides: dict[str, str]) -> 
     return row
 
 
-def run_job(manoeuvre: str, core: str, keep: Path, overrides: dict[str, str]) -> dict:
+def run_job(
+    manoeuvre: str, core: str, keep: Path, overrides: dict[str, str], grid: int | None = None
+) -> dict:
     """One worker in a child process with ``OPENBLAS_CORETYPE=core``."""
     env = {**os.environ, "OPENBLAS_CORETYPE": core, "OPENBLAS_NUM_THREADS": "1"}
     env["OMP_NUM_THREADS"] = "1"
@@ -113,7 +127,7 @@ def run_job(manoeuvre: str, core: str, keep: Path, overrides: dict[str, str]) ->
         out = Path(handle.name)
     try:
         cmd = [sys.executable, __file__, "--worker", manoeuvre, core, str(keep), str(out)]
-        cmd.append(json.dumps(overrides))
+        cmd += [json.dumps(overrides), json.dumps(grid)]
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
         if proc.returncode != 0:
             tail = proc.stderr.strip().splitlines()[-3:]
@@ -174,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["--worker"]:
         manoeuvre, core, keep, out = argv[1:5]
         overrides = json.loads(argv[5]) if len(argv) > 5 else {}
-        row = worker(manoeuvre, core, Path(keep), overrides)
+        grid = json.loads(argv[6]) if len(argv) > 6 else None
+        row = worker(manoeuvre, core, Path(keep), overrides, grid)
         Path(out).write_text(json.dumps(row, default=str))
         return 0
     from ollie_env.atomic import write_text_atomic
@@ -184,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         load_config_file,
         parse_overrides,
     )
+    from trajopt.solver.grid import check_bits
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("manoeuvres", nargs="+", choices=MANOEUVRES)
@@ -195,8 +211,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep", type=Path, help="folder to keep each solved reference in")
     parser.add_argument("--config", type=Path, help="TOML or YAML file of settings for every solve")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--start-grid",
+        type=int,
+        metavar="BITS",
+        help="round IPOPT's inputs to BITS significand bits (trajopt solve --start-grid)",
+    )
     args = parser.parse_args(argv)
     try:
+        check_bits(args.start_grid)
         overrides = {
             **(load_config_file(args.config) if args.config else {}),
             **parse_overrides(args.set),
@@ -221,7 +244,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(jobs)} solves, {args.jobs} at a time; references in {keep}", flush=True)
     rows = [shipped_row(m) for m in args.manoeuvres]
     with ThreadPoolExecutor(args.jobs) as pool:
-        futures = [pool.submit(run_job, m, core, keep, overrides) for m, core in jobs]
+        futures = [
+            pool.submit(run_job, m, core, keep, overrides, args.start_grid) for m, core in jobs
+        ]
         for i, future in enumerate(futures, 1):
             row = future.result()
             rows.append(row)

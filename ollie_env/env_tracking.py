@@ -67,7 +67,10 @@ class TrackingTerms:
         contacts = (
             gaps[0] < CONTACT_TOL,
             gaps[1] < CONTACT_TOL,
-            # a strike within the step counts, though the tail is up again
+            # a strike within the step counts, though the tail is up again; the
+            # flag's band is DECK_RADIUS wider than the replay's (the shipped
+            # policies were trained with it), though the tail's collision
+            # circle meets the ground at the tail point
             gaps[2] < DECK_RADIUS + CONTACT_TOL or self.sim.deck_strikes["tail"],
             feet[0][1] < CONTACT_TOL and abs(feet[0][0]) <= half,
             feet[1][1] < CONTACT_TOL and abs(feet[1][0]) <= half,

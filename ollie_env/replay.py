@@ -17,7 +17,6 @@ from .control import TrackingGains, pd_effort
 from .model import BODY_NAMES, JOINT_DOFS, SkaterParams
 from .reference import ReferenceMotion
 from .sim import Ground, OllieSim, SimConfig
-from .sim_build import DECK_RADIUS
 
 CONTACT_TOL = 2e-3  # m: a gap below this counts as touching in the replay
 
@@ -124,8 +123,10 @@ def replay_gaps(run: Replay) -> dict[str, np.ndarray]:
     return {
         "back_wheel": run.wheel_gap[:, 0],
         "front_wheel": run.wheel_gap[:, 1],
-        # the deck's collision surface sits DECK_RADIUS below the deck line
-        "tail": run.tail_gap - DECK_RADIUS,
+        # the tail's collision circle (sim_build) is centred DECK_RADIUS above
+        # the tail point with radius DECK_RADIUS: it meets the ground at the
+        # tail point, as the model's tail does
+        "tail": run.tail_gap,
         "back_foot": run.foot_gap[:, 0],
         "front_foot": run.foot_gap[:, 1],
     }

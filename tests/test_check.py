@@ -134,3 +134,19 @@ def test_a_loaded_foot_never_slides_faster_than_the_limit(manoeuvre):
     loaded = normal > 1.0  # N
     assert loaded.any()
     assert slip[loaded].max() <= limit + 1e-3
+
+
+def test_the_replays_tail_gap_is_the_models_at_rest():
+    """The tail's collision circle meets the ground at the tail point, so the
+    replay's tail gap is the reference's where the two states agree (node 0)."""
+    from ollie_env.model import SkaterParams
+    from ollie_env.replay import replay, replay_gaps
+    from ollie_env.sim import Ground, OllieSim
+
+    sim = OllieSim(SkaterParams(), Ground())
+    for end in sim.deck_ends:  # lowest point on the deck line, in the board's frame
+        assert end.offset.y - end.radius == pytest.approx(-sim.config.contact_reach)
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    gaps = replay_gaps(replay(ref))
+    for name in ("tail", "back_wheel", "back_foot"):
+        assert gaps[name][0] == pytest.approx(ref["contact_gap"][0, ref.contact(name)], abs=1e-4)

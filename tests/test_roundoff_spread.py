@@ -30,6 +30,7 @@ def test_only_the_core_types_the_cpu_runs_are_tried():
         (["--cores", "Pentium"], "unknown core types"),
         (["--set", "nosuch=1"], "unknown setting"),
         (["--config", "missing.toml"], "not found"),
+        (["--start-grid", "64"], "significand bits"),
     ],
 )
 def test_bad_input_fails_before_any_solve(tmp_path, extra, message):

@@ -21,6 +21,7 @@ from trajopt.formulation.settings import (
     parse_overrides,
 )
 from trajopt.outputs.files import check_writable
+from trajopt.solver.grid import set_start_grid_bits
 from trajopt.solver.interrupt import Interrupted, handle_stop_signals
 
 
@@ -67,6 +68,13 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
     solve.add_argument("--figures", type=Path, help="also write figures to this folder")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
+    solve.add_argument(
+        "--start-grid",
+        type=int,
+        metavar="BITS",
+        help="round every number IPOPT is given to BITS significand bits (32 is a good "
+        "choice), so that the solve is the same on every machine; off by default",
+    )
     solve.add_argument(
         "--allow-large",
         action="store_true",
@@ -195,6 +203,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.design is not None:
         overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
+    set_start_grid_bits(args.start_grid)
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
     check_writable(args.out, "--out")

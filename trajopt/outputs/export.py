@@ -13,6 +13,7 @@ from trajopt.formulation.dynamics import eom_state
 from trajopt.formulation.impact import FOOT_ROWS, IMPACT_CONTACTS
 from trajopt.formulation.settings import ProblemSettings
 from trajopt.outputs.provenance import platform_record
+from trajopt.solver.grid import start_grid_bits
 
 CONTACT_NAMES = GROUND_POINTS + FEET
 
@@ -205,6 +206,8 @@ def solution_reference(p: SkaterParams, s: ProblemSettings, result, **extra) -> 
         "contact_sequence": result.contact_sequence,
         # each stage's tolerance and iteration limit are in its "stages" entry
         "ipopt": {"linear_solver": "mumps"},
+        # the grid IPOPT's inputs were rounded to (trajopt.solver.grid; None: none)
+        "start_grid_bits": start_grid_bits(),
         **extra,
     }
     # a designed board: the chosen geometry (and the deck mass it implies)

@@ -21,6 +21,7 @@ from ollie_env.model import SkaterParams
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.schedule import SOLUTION_LOADS, ContactSchedule, schedule_from_guess
 from trajopt.formulation.settings import ProblemSettings
+from trajopt.solver.grid import snap, start_grid_bits
 from trajopt.solver.guess import initial_guess
 from trajopt.solver.interrupt import STOP
 from trajopt.solver.nlp import (
@@ -149,17 +150,21 @@ class StagedSolve:
         callback.label = label
         opts["iteration_callback"] = callback
         solver = full.solver(opts)
+        # on the start grid (off by default) every number IPOPT sees is the
+        # same on every machine (trajopt.solver.grid)
+        bits = start_grid_bits()
+        lbx, ubx = snap(b.lbx, bits), snap(b.ubx, bits)
         kwargs = {
-            "x0": np.clip(self.x0, b.lbx, b.ubx),
-            "lbx": b.lbx,
-            "ubx": b.ubx,
-            "lbg": b.lbg,
-            "ubg": b.ubg,
-            "p": full.parameters(mode, stage.penalty_scale, stage.friction_smoothing),
+            "x0": np.clip(snap(self.x0, bits), lbx, ubx),
+            "lbx": lbx,
+            "ubx": ubx,
+            "lbg": snap(b.lbg, bits),
+            "ubg": snap(b.ubg, bits),
+            "p": snap(full.parameters(mode, stage.penalty_scale, stage.friction_smoothing), bits),
         }
         # multipliers carry over between stages of one mode only
         if self.lam_x is not None and mode == self.previous:
-            kwargs.update(lam_x0=self.lam_x, lam_g0=self.lam_g)
+            kwargs.update(lam_x0=snap(self.lam_x, bits), lam_g0=snap(self.lam_g, bits))
         t0 = time.perf_counter()
         sol = solver(**kwargs)
         STOP.check(f"{label}, at iteration {callback.iteration}")
