@@ -50,6 +50,10 @@ COMMANDS = [
         "--out {tmp}/refs/so_compliant.npz",
         "solves (exit 0)",
     ),
+    (
+        "python -m trajopt solve SO --start-grid 32 --out {tmp}/refs/so_grid.npz",
+        "solves (exit 0)",
+    ),
     ("python -m trajopt audit ollie_env/references/*.npz", "passes (exit 0)"),
     (
         "python -m trajopt check ollie_env/references/*.npz",
