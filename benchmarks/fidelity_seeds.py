@@ -17,7 +17,9 @@ A variant is ``LABEL=KEY=VALUE,KEY=VALUE`` (``LABEL=`` for the defaults).
 Every solve is the CLI's: two passes under ``polish_foot_clearance``
 (:mod:`trajopt.outputs.two_pass`; ``polish_foot_clearance=none`` for one).
 Writes a Markdown table (medians, and how many solves meet each target) and
-the rows as JSON beside it.
+the rows as JSON beside it. ``--start-grid BITS`` solves every row on the
+start grid (``trajopt.solver.grid``), so that the table is the same on every
+machine.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from trajopt.outputs.check import (  # noqa: E402
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
+from trajopt.solver.grid import check_bits, set_start_grid_bits  # noqa: E402
 from trajopt.solver.result import is_optimised  # noqa: E402
 
 
@@ -165,9 +168,19 @@ def main(argv: list[str] | None = None) -> int:
         help="the simulator's SimConfig.contact_reach for the measurements, m",
     )
     parser.add_argument("--keep", type=Path, help="folder to keep each solved reference in")
+    parser.add_argument(
+        "--start-grid",
+        type=int,
+        metavar="BITS",
+        help="round IPOPT's inputs to BITS significand bits (trajopt solve --start-grid)",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 0 or args.jobs < 1:
         raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
+    try:
+        check_bits(args.start_grid)
+    except ValueError as exc:
+        raise SystemExit(f"error: --start-grid: {exc}") from None
     try:
         config = SimConfig(contact_reach=args.contact_reach)
     except ValueError as exc:
@@ -189,12 +202,16 @@ def main(argv: list[str] | None = None) -> int:
         for seed in seeds
     ]
     rows = []
-    pool = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None
+    # every solve, in this process or a worker, on the same grid
+    grid = {"initializer": set_start_grid_bits, "initargs": (args.start_grid,)}
+    set_start_grid_bits(args.start_grid)
+    pool = ProcessPoolExecutor(args.jobs, **grid) if args.jobs > 1 else None
     try:
         for row in pool.map(run_one, jobs) if pool else map(run_one, jobs):
             rows.append(row)
             print(f"[{len(rows)}/{len(jobs)}] {describe(row)}", flush=True)
     finally:
+        set_start_grid_bits(None)
         if pool:
             pool.shutdown()
     text = table(args.manoeuvre, rows, [label for label, _ in variants])

@@ -56,4 +56,6 @@ def test_a_bad_variant_fails_before_any_solve(tmp_path):
     for variant in ("x", "d=polish_foot_clearance=-1"):
         with pytest.raises(SystemExit, match="--variant"):
             fidelity.main(["OD", "--variant", variant, "--out", str(out)])
+    with pytest.raises(SystemExit, match="--start-grid"):
+        fidelity.main(["OD", "--variant", "d=", "--start-grid", "99", "--out", str(out)])
     assert not out.exists()
