@@ -183,6 +183,21 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def distinct_results(rows: list[dict]) -> str:
+    """One line: per manoeuvre, how many of its solves solved, how many
+    distinct arrays they gave and how many track (the shipped file not counted)."""
+    parts = []
+    for m in dict.fromkeys(r["manoeuvre"] for r in rows):
+        mine = [r for r in rows if r["manoeuvre"] == m and r["variant"] != "shipped"]
+        solved = [r for r in mine if r["solved"]]
+        tracking = sum(bool(r.get("tracks")) for r in solved)
+        distinct = len({r["digest"] for r in solved})
+        parts.append(
+            f"{m}: {len(solved)} of {len(mine)} solved, {distinct} distinct, {tracking} track"
+        )
+    return "Per manoeuvre: " + "; ".join(parts) + ".\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--worker"]:
@@ -254,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[{i}/{len(jobs)}] {row['manoeuvre']} {row['variant']}: {state}", flush=True)
     order = {m: i for i, m in enumerate(args.manoeuvres)}
     rows.sort(key=lambda r: (order[r["manoeuvre"]], r["variant"] != "shipped"))
-    text = table(rows)
+    text = table(rows) + "\n" + distinct_results(rows)
     write_text_atomic(args.out, text)
     write_text_atomic(args.out.with_suffix(".json"), json.dumps(rows, indent=1, default=str))
     print(text)

@@ -69,3 +69,7 @@ def test_a_row_per_solve_and_unsolved_ones_kept():
     assert "| 2.9 cm | 3 | yes | no |" in lines[2]
     assert lines[3].startswith("| SO | Nehalem | not solved |")
     assert lines[3].count("|") == lines[2].count("|")
+    shipped = {**solved, "variant": "shipped", "digest": "0ecc0e49", "tracks": True}
+    same = {**solved, "variant": "Prescott"}
+    summary = roundoff.distinct_results([shipped, solved, same, failed])
+    assert summary == "Per manoeuvre: SO: 2 of 3 solved, 1 distinct, 0 track.\n"
