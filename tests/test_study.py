@@ -58,6 +58,7 @@ def test_grids_ranges_and_samples():
         (["--samples", "5", "--range", "rider_mass=90:60"], "lo (90) is above hi (60)"),
         (["--grid", "deck_mass=-1,2"], "deck_mass"),
         (["--grid", "rider_mass=60", "--address", "127.0.0.1:1"], "cannot start or reach"),
+        (["--grid", "rider_mass=60", "--start-grid", "0"], "significand bits"),
     ],
 )
 def test_bad_input_is_refused_with_its_key_and_nothing_written(tmp_path, args, says):
@@ -220,3 +221,28 @@ def test_continuation_picks_the_nearest_solved_neighbour(tmp_path):
     assert nearest_solved({"m": 95.0, "L": 0.9}, rows, points, tmp_path).endswith("b.npz")
     assert nearest_solved({"m": 55.0, "L": 0.88}, rows, points, tmp_path).endswith("a.npz")
     assert nearest_solved({"m": 55.0, "L": 0.7}, rows[2:], points, tmp_path) is None
+
+
+def test_a_point_solves_on_the_study_grid_and_a_study_keeps_one_grid(tmp_path, monkeypatch):
+    from trajopt.outputs import two_pass
+    from trajopt.solver import grid
+    from trajopt.studies.point import solve_point
+    from trajopt.studies.runner import prepare_folder, study_record
+
+    seen = []
+
+    def solve_and_fail(*args, **kwargs):
+        seen.append(grid.start_grid_bits())
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(two_pass, "solve_cold_two_pass", solve_and_fail)
+    ref = str(tmp_path / "p.npz")
+    row = solve_point("SO", {"rider_mass": 70.0}, {}, ref, 60.0, start_grid=32)
+    assert seen == [32] and row["status"] == "error: RuntimeError: stop here"
+    assert grid.start_grid_bits() is None  # the worker is left as it was
+    space = build_space("SO", ["rider_mass=60,80"], [], None, 0, {})
+    out = tmp_path / "study"
+    prepare_folder(out, study_record("SO", space, {}, "cmd", 1, None))
+    prepare_folder(out, study_record("SO", space, {}, "cmd", 1, None))  # resumes
+    with pytest.raises(ValueError, match="different study"):
+        prepare_folder(out, study_record("SO", space, {}, "cmd", 1, None, start_grid=32))

@@ -21,7 +21,7 @@ from trajopt.formulation.settings import (
     parse_overrides,
 )
 from trajopt.outputs.files import check_writable
-from trajopt.solver.grid import set_start_grid_bits
+from trajopt.solver.grid import check_bits, set_start_grid_bits
 from trajopt.solver.interrupt import Interrupted, handle_stop_signals
 
 
@@ -149,6 +149,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit", type=float, default=600.0, help="seconds per point (default 600)"
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.add_argument(
+        "--start-grid",
+        type=int,
+        metavar="BITS",
+        help="solve every point on the start grid (as solve --start-grid), so that a point "
+        "gives the same result on whichever machine of a cluster solves it",
+    )
 
     report = sub.add_parser(
         "report", help="figures and a summary for reference files or a study folder"
@@ -358,6 +365,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be at least 1, got {args.workers}")
     if not args.time_limit > 0:
         raise ValueError(f"--time-limit must be positive, got {args.time_limit}")
+    check_bits(args.start_grid)
     fixed = parse_overrides(args.sets)
     if args.objective is not None:
         fixed["objective"] = args.objective
@@ -377,6 +385,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 command,
                 progress=not args.no_progress,
                 continuation=args.continuation,
+                start_grid=args.start_grid,
             )
     except Interrupted as stop:
         print(f"\nsweep: {stop}; the finished points stay in {args.out}", file=sys.stderr)

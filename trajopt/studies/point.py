@@ -43,19 +43,24 @@ def solve_point(
     reference_path: str,
     time_limit: float,
     warm_path: str | None = None,
+    start_grid: int | None = None,
 ) -> dict[str, Any]:
     """Solve one point; write its reference if it solved; return its row.
 
     With ``warm_path`` (a solved neighbour's reference) the solve starts from
     that reference (continuation) and falls back to a cold start if it does
     not solve; the row's ``start`` column says which start gave the result.
+    ``start_grid``: the start grid's bits (``trajopt.solver.grid``), so that a
+    point solves the same on whichever machine of a cluster runs it.
     """
+    from trajopt.solver.grid import set_start_grid_bits
     from trajopt.solver.interrupt import STOP, Interrupted
 
     start = time.perf_counter()
     row: dict[str, Any] = {**point, **dict.fromkeys(RESULT_COLUMNS, "")}
     row.update(start="cold", solved=False)
     STOP.signum = None  # a worker runs many points: each starts afresh
+    set_start_grid_bits(start_grid)
     timer = threading.Timer(time_limit, _time_up)
     timer.daemon = True
     timer.start()
@@ -86,6 +91,7 @@ def solve_point(
     finally:
         timer.cancel()
         STOP.signum = None
+        set_start_grid_bits(None)
     row["wall_time_s"] = round(time.perf_counter() - start, 2)
     return row
 

@@ -69,7 +69,7 @@ def prepare_folder(out: Path, study: dict[str, Any]) -> None:
             earlier = json.loads(path.read_text())
         except json.JSONDecodeError:
             raise ValueError(f"{path} is not valid JSON; choose another --out") from None
-        same = ("manoeuvre", "space", "fixed")
+        same = ("manoeuvre", "space", "fixed", "start_grid_bits")
         if any(earlier.get(k) != study.get(k) for k in same):
             raise ValueError(
                 f"--out {out} holds a different study ({path}); rerun its own command to "
@@ -82,7 +82,9 @@ def prepare_folder(out: Path, study: dict[str, Any]) -> None:
     write_text_atomic(path, json.dumps(study, indent=2, sort_keys=True))
 
 
-def study_record(manoeuvre, space: StudySpace, fixed, command, workers, address) -> dict:
+def study_record(
+    manoeuvre, space: StudySpace, fixed, command, workers, address, start_grid=None
+) -> dict:
     import casadi
     import ray
 
@@ -90,6 +92,8 @@ def study_record(manoeuvre, space: StudySpace, fixed, command, workers, address)
         "manoeuvre": manoeuvre,
         "space": space.to_dict(),
         "fixed": fixed,
+        # the start grid's bits (trajopt.solver.grid); None: IPOPT's inputs as built
+        "start_grid_bits": start_grid,
         "command": command,
         "engine": {"ray": ray.__version__, "address": address or "local", "workers": workers},
         "versions": {"python": platform.python_version(), "casadi": casadi.__version__},
@@ -109,17 +113,21 @@ def run_study(
     progress: bool = True,
     printer: Callable[[str], None] = print,
     continuation: bool = False,
+    start_grid: int | None = None,
 ) -> dict[str, int]:
     """Solve every point not yet in ``out``'s results; returns counts.
 
     With ``continuation`` a point starts from its nearest solved neighbour's
     reference (distance in the varied settings, each scaled by its span in
-    the study), falling back to a cold start.
+    the study), falling back to a cold start. ``start_grid``: every point on
+    the start grid of that many bits (``trajopt.solver.grid``); a study
+    folder holds one grid.
     """
     if address is not None:
         check_reachable(address)
     points = space.points()
-    prepare_folder(out, study_record(manoeuvre, space, fixed, command, workers, address))
+    record = study_record(manoeuvre, space, fixed, command, workers, address, start_grid)
+    prepare_folder(out, record)
     rows = read_results(out)
     done = {point_key({k: float(r[k]) for k in space.keys}) for r in rows}
     todo = [(i, p) for i, p in enumerate(points) if point_key(p) not in done]
@@ -145,7 +153,7 @@ def run_study(
                 i, p = queue.pop(0)
                 ref_path = str((out / REFS / point_name(i, p)).resolve())
                 warm = nearest_solved(p, rows, points, out) if continuation else None
-                job = task.remote(manoeuvre, p, fixed, ref_path, time_limit, warm)
+                job = task.remote(manoeuvre, p, fixed, ref_path, time_limit, warm, start_grid)
                 pending[job] = (i, p, time.time())
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
             for ref in ready:
