@@ -8,8 +8,10 @@ solution, the schedule read off a guess) then differs from one machine to
 another in the last bits of some of its numbers (a few parts in 1e15), and
 IPOPT's path from it can end in another local optimum
 (``benchmarks/roundoff_spread.py``). IPOPT and MUMPS themselves run on
-CasADi's own OpenBLAS build with one thread, which computes the same on
-every x86-64 machine.
+CasADi's own OpenBLAS build (fixed CORE2 kernels) with one thread, whose
+sums do not depend on the CPU. What the grid cannot make equal is the
+system's math library, whose sin and cos CasADi's functions call: two
+machines with different libm builds may still part ways.
 
 :func:`snap` rounds every number to ``bits`` significant bits, and every
 number below 1 in magnitude to the grid of 1 (a step of 2^(1-bits)): a sum
