@@ -51,7 +51,12 @@ from trajopt.outputs.check import (  # noqa: E402
 )
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
-from trajopt.solver.grid import check_bits, set_start_grid_bits  # noqa: E402
+from trajopt.solver.grid import (  # noqa: E402
+    add_start_grid_argument,
+    check_bits,
+    set_start_grid_bits,
+    start_grid,
+)
 from trajopt.solver.result import is_optimised  # noqa: E402
 
 
@@ -168,12 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         help="the simulator's SimConfig.contact_reach for the measurements, m",
     )
     parser.add_argument("--keep", type=Path, help="folder to keep each solved reference in")
-    parser.add_argument(
-        "--start-grid",
-        type=int,
-        metavar="BITS",
-        help="round IPOPT's inputs to BITS significand bits (trajopt solve --start-grid)",
-    )
+    add_start_grid_argument(parser)
     args = parser.parse_args(argv)
     if args.seeds < 0 or args.jobs < 1:
         raise SystemExit("error: --seeds must be >= 0 and --jobs >= 1")
@@ -204,14 +204,13 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     # every solve, in this process or a worker, on the same grid
     grid = {"initializer": set_start_grid_bits, "initargs": (args.start_grid,)}
-    set_start_grid_bits(args.start_grid)
     pool = ProcessPoolExecutor(args.jobs, **grid) if args.jobs > 1 else None
     try:
-        for row in pool.map(run_one, jobs) if pool else map(run_one, jobs):
-            rows.append(row)
-            print(f"[{len(rows)}/{len(jobs)}] {describe(row)}", flush=True)
+        with start_grid(args.start_grid):
+            for row in pool.map(run_one, jobs) if pool else map(run_one, jobs):
+                rows.append(row)
+                print(f"[{len(rows)}/{len(jobs)}] {describe(row)}", flush=True)
     finally:
-        set_start_grid_bits(None)
         if pool:
             pool.shutdown()
     text = table(args.manoeuvre, rows, [label for label, _ in variants])

@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         load_config_file,
         parse_overrides,
     )
-    from trajopt.solver.grid import check_bits
+    from trajopt.solver.grid import add_start_grid_argument, check_bits
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("manoeuvres", nargs="+", choices=MANOEUVRES)
@@ -226,12 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep", type=Path, help="folder to keep each solved reference in")
     parser.add_argument("--config", type=Path, help="TOML or YAML file of settings for every solve")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument(
-        "--start-grid",
-        type=int,
-        metavar="BITS",
-        help="round IPOPT's inputs to BITS significand bits (trajopt solve --start-grid)",
-    )
+    add_start_grid_argument(parser)
     args = parser.parse_args(argv)
     try:
         check_bits(args.start_grid)

@@ -21,7 +21,7 @@ from trajopt.formulation.settings import (
     parse_overrides,
 )
 from trajopt.outputs.files import check_writable
-from trajopt.solver.grid import check_bits, set_start_grid_bits
+from trajopt.solver.grid import add_start_grid_argument, check_bits, start_grid
 from trajopt.solver.interrupt import Interrupted, handle_stop_signals
 
 
@@ -68,11 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--seed", type=int, help="perturb the default guess with this seed")
     solve.add_argument("--figures", type=Path, help="also write figures to this folder")
     solve.add_argument("--quiet", action="store_true", help="no progress output")
-    solve.add_argument(
-        "--start-grid",
-        type=int,
-        metavar="BITS",
-        help="round every number IPOPT is given to BITS significand bits (32 is a good "
+    add_start_grid_argument(
+        solve,
+        "round every number IPOPT is given to BITS significand bits (32 is a good "
         "choice), so that the solve is the same on every machine; off by default",
     )
     solve.add_argument(
@@ -149,11 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit", type=float, default=600.0, help="seconds per point (default 600)"
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sweep.add_argument(
-        "--start-grid",
-        type=int,
-        metavar="BITS",
-        help="solve every point on the start grid (as solve --start-grid), so that a point "
+    add_start_grid_argument(
+        sweep,
+        "solve every point on the start grid (as solve --start-grid), so that a point "
         "gives the same result on whichever machine of a cluster solves it",
     )
 
@@ -172,7 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if args.command == "solve":
-            return cmd_solve(args)
+            # the grid holds for the solve and its export (meta.solver.start_grid_bits)
+            with start_grid(args.start_grid):
+                return cmd_solve(args)
         if args.command == "audit":
             return cmd_audit(args)
         if args.command == "report":
@@ -210,7 +208,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.design is not None:
         overrides["design"] = args.design
     params, settings = build_settings(args.manoeuvre, overrides)
-    set_start_grid_bits(args.start_grid)
     printer = None if args.quiet else print
     _check_memory(settings, args.allow_large)
     check_writable(args.out, "--out")

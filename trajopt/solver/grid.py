@@ -31,6 +31,10 @@ references were solved without it, and a solve with it takes another path.
 
 from __future__ import annotations
 
+import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 
 #: the grid ``--start-grid`` suggests, in significand bits (float64 holds 53):
@@ -61,6 +65,26 @@ def set_start_grid_bits(bits: int | None) -> None:
 def start_grid_bits() -> int | None:
     """This process's grid (:func:`set_start_grid_bits`); None when off."""
     return _bits
+
+
+@contextmanager
+def start_grid(bits: int | None) -> Iterator[None]:
+    """This process's grid set to ``bits`` inside the block, and put back after."""
+    global _bits
+    previous = _bits
+    set_start_grid_bits(bits)
+    try:
+        yield
+    finally:
+        _bits = previous
+
+
+def add_start_grid_argument(
+    parser: argparse.ArgumentParser,
+    help: str = "round IPOPT's inputs to BITS significand bits (trajopt solve --start-grid)",
+) -> None:
+    """The ``--start-grid BITS`` option (checked by :func:`check_bits` where it is used)."""
+    parser.add_argument("--start-grid", type=int, metavar="BITS", help=help)
 
 
 def snap(values: np.ndarray, bits: int | None = START_GRID_BITS) -> np.ndarray:
