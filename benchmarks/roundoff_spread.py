@@ -208,12 +208,8 @@ def main(argv: list[str] | None = None) -> int:
         Path(out).write_text(json.dumps(row, default=str))
         return 0
     from ollie_env.atomic import write_text_atomic
-    from trajopt.formulation.settings import (
-        MANOEUVRES,
-        build_settings,
-        load_config_file,
-        parse_overrides,
-    )
+    from trajopt.formulation.config_file import load_config_file
+    from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides
     from trajopt.solver.grid import add_start_grid_argument, check_bits
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from trajopt.formulation.config_file import load_config_file
 from trajopt.formulation.problem import transcribe
-from trajopt.formulation.settings import MANOEUVRES, build_settings, load_config_file
+from trajopt.formulation.settings import MANOEUVRES, build_settings
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.toml"))

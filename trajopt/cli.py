@@ -12,12 +12,12 @@ from pathlib import Path
 from ollie_env import metrics
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
+from trajopt.formulation.config_file import load_config_file
 from trajopt.formulation.settings import (
     IMPACT_MAPS,
     MANOEUVRES,
     OBJECTIVES,
     build_settings,
-    load_config_file,
     parse_overrides,
 )
 from trajopt.outputs.files import check_writable
