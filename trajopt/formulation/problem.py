@@ -30,6 +30,7 @@ from trajopt.formulation.dynamics import eom_functions, eom_state, mass_scale, s
 from trajopt.formulation.impact_nlp import add_impact
 from trajopt.formulation.limits import add_foot_approach, add_human_limits, add_stop_path
 from trajopt.formulation.nlp_blocks import DecisionVariables
+from trajopt.formulation.objective import add_objective
 from trajopt.formulation.ollie_problem import OllieProblem
 from trajopt.formulation.schedule import ContactSchedule
 from trajopt.formulation.settings import ProblemSettings
@@ -310,34 +311,8 @@ def transcribe(
     _boundary_conditions(prob, q, dq, gap, along, above, start_speed, h_before)
 
     # ---------------- objective ----------------
-    forces = u[[2, 4], :]
-    torques = u[[0, 1, 3], :]
-    prob.objective_parts["J_F"] = ca.sum2(ca.sum1(forces**2) * dt_node)
-    prob.objective_parts["J_tau"] = ca.sum2(ca.sum1(torques**2) * dt_node)
-    rates = (u[:, 1:] - u[:, :-1]) / ca.repmat(dt, NU, 1)  # [BW/s, BW m/s]
-    prob.objective_parts["J_R"] = s.effort_rate_weight * ca.sum2(ca.sum1(rates**2) * dt)
-    # an absorbed landing: contact forces cost too (a slam concentrates them
-    # in one step, which their square charges for)
-    contact = (s.contact_force_weight + s.wheel_force_weight) * ca.sum1(wheel**2)
-    contact += s.contact_force_weight * ca.sum1(normal**2)
-    prob.objective_parts["J_C"] = ca.sum2(contact * dt_node)
-    # a loaded wheel or foot that ends its step moving off or into its surface
-    # (at zero gap: under the trapezoid rule a closed contact may ring)
-    ringing = ca.vertcat(wheel, normal)[:, :-1] * gap_rate_after[:, :-1] ** 2
-    prob.objective_parts["J_S"] = s.contact_rest_weight * ca.sum2(ca.sum1(ringing) * dt)
-    total_products = 0
-    weighted = 0
-    for name, expr in prob.products.items():
-        part = ca.sum1(ca.sum2(expr))
-        total_products += part
-        gain = s.ground_penalty_gain if name in ("wheel_ground", "step") else 1.0
-        # friction and the impact's modes are complementarity in every
-        # stage; a schedule fixes the other contacts
-        if name not in ("foot_friction", "impact"):
-            gain = gain * prob.parameters["unscheduled_contacts"]
-        weighted += gain * part
-    prob.objective_parts["J_P"] = total_products
-    prob.objective_parts["penalty"] = prob.parameters["penalty_scale"] * s.alpha * weighted
+    gap_after = ca.vertcat(wheel_gap_next[:, :-1], above_after)
+    add_objective(prob, u, wheel, normal, gap_after, gap_rate_after[:, :-1], dt, dt_node)
     return prob
 
 

@@ -141,6 +141,13 @@ class ProblemSettings:
     #: Under the trapezoid rule a closed contact can ring (gap 0 at every node
     #: while its normal velocity flips sign node to node), which J_S charges for
     contact_rest_weight: float = 100.0
+    #: weight of J_S's graze term: a wheel or foot at a closed gap that ends
+    #: its step moving into its surface, its speed squared over time [per
+    #: (m/s)^2 s], loaded or not. An unloaded wheel that grazes the ground can
+    #: ring where the load term does not see it; a simulator's contact stops it
+    graze_weight: float = 0.0
+    #: the gap [m] over which the graze term's weight, exp(-gap / graze_reach), falls off
+    graze_reach: float = 0.001
     #: "effort": the paper's J_F + J_tau with min_wheel_height a constraint;
     #: "height": maximise the lower wheel's height at peak_node [m], the effort
     #: terms weighted by height_effort_weight (Heinen et al. 2024)
@@ -210,6 +217,8 @@ class ProblemSettings:
             raise ValueError(
                 f"foot_end_margin must be a distance >= 0 [m], got {self.foot_end_margin}"
             )
+        if not (math.isfinite(self.graze_reach) and self.graze_reach > 0):
+            raise ValueError(f"graze_reach must be a positive distance [m], got {self.graze_reach}")
         if not self.foot_touch_load > 0:
             raise ValueError(f"foot_touch_load must be positive [N], got {self.foot_touch_load}")
         if not self.step_factor_min <= self.step_factor_max:
@@ -223,6 +232,7 @@ class ProblemSettings:
             "wheel_force_weight",
             "effort_rate_weight",
             "contact_rest_weight",
+            "graze_weight",
             "height_effort_weight",
         ):
             if getattr(self, name) < 0:
