@@ -36,7 +36,17 @@ def test_the_graze_term_falls_off_with_the_gap():
     assert _value(graze_term(reach, rate, reach)) == pytest.approx(closed / np.e)
     assert _value(graze_term(10 * reach, rate, reach)) < 1e-4 * closed
     assert _value(graze_term(0.0, -rate, reach)) < 1e-6 * closed  # leaving costs nothing
-    assert _value(graze_term(-0.05, rate, reach)) == pytest.approx(closed)  # penetrating: closed
+    # below zero the weight keeps growing, smoothly and without overflow
+    below = _value(graze_term(-reach, rate, reach))
+    assert below == pytest.approx(2.5 * closed)
+    assert np.isfinite(_value(graze_term(-10.0, rate, reach)))
+    gap = ca.SX.sym("gap")
+    weight = graze_term(gap, rate, reach) / closed
+    slopes = ca.Function("d", [gap], [ca.jacobian(weight, gap), ca.hessian(weight, gap)[0]])
+    for side in (-1e-12, 1e-12):
+        d1, d2 = (float(v) for v in slopes(side))
+        assert d1 == pytest.approx(-1 / reach, rel=1e-6)
+        assert d2 == pytest.approx(1 / reach**2, rel=1e-6)
 
 
 def _j_s(prob, values: dict) -> float:

@@ -42,10 +42,13 @@ def graze_term(gap_after, rate_after, reach: float):
 
     ``gap_after`` and ``rate_after`` are each contact's gap [m] and normal
     velocity [m/s] at its step's end; the weight ``exp(-gap / reach)`` is 1 at
-    a closed gap and negligible a few ``reach`` off it. A negative gap (an
-    iterate's penetration, a compliant wheel's sinking) counts as closed.
+    a closed gap and negligible a few ``reach`` off it. Below a zero gap (an
+    iterate's penetration, a compliant wheel's sinking) it continues as the
+    exponential's second-order Taylor polynomial, smooth (C2) through zero and
+    without the exponential's overflow.
     """
-    closeness = ca.exp(-ca.fmax(gap_after, 0) / reach)
+    g = gap_after / reach
+    closeness = ca.if_else(g >= 0, ca.exp(-ca.fmax(g, 0)), 1 - g + g**2 / 2)
     return closeness * approach_speed(rate_after) ** 2
 
 
