@@ -108,3 +108,22 @@ BAD = [{"graze_reach": "0"}, {"graze_reach": "-1e-3"}, {"graze_weight": "-1"}]
 def test_bad_graze_settings_are_refused(bad):
     with pytest.raises(ValueError, match="graze_"):
         build_settings("SO", bad)
+
+
+def test_with_compliant_wheels_only_the_feet_are_charged():
+    weight, k, speed = 1e4, 5, 0.2
+    p, s = build_settings(
+        "SO", {"graze_weight": weight, "wheel_stiffness": 1e5, "wheel_damping": 0.5}
+    )
+    prob, values = _resting_board(p, s)
+    at_rest = _j_s(prob, values)
+    dt = s.master_step * float(np.asarray(values["h"]).ravel()[k])
+    a = _value(approach_speed(-speed)) ** 2
+    a0 = _value(approach_speed(0.0)) ** 2
+    leave = _value(approach_speed(speed)) ** 2
+    dq = np.zeros_like(values["dq"])
+    for board_vy, feet in ((-speed, leave), (speed, a)):  # sinking on the springs, rising
+        dq[1, k + 1] = board_vy
+        values["dq"] = dq
+        expected = weight * dt * 2 * (feet - a0)
+        assert _j_s(prob, values) - at_rest == pytest.approx(expected, rel=1e-9, abs=1e-12)

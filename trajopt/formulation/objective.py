@@ -12,7 +12,8 @@ with forces in body weights (BW) and velocities in m/s; each is stored in
 - ``J_S``: resting contacts. A loaded wheel or foot that ends its step moving
   off or into its surface (``contact_rest_weight``), and a wheel or foot at a
   closed gap that ends its step moving into its surface, loaded or not
-  (``graze_weight``, the gap closed within ``graze_reach``). Under the
+  (``graze_weight``, the gap closed within ``graze_reach``; the feet alone
+  with compliant wheels). Under the
   trapezoid rule a closed contact can ring: its gap stays zero at every node
   while its normal velocity flips sign node to node, and an unloaded one does
   so where no load term sees it (docs/physical_fidelity.md, "The back wheel's
@@ -52,13 +53,24 @@ def graze_term(gap_after, rate_after, reach: float):
     return closeness * approach_speed(rate_after) ** 2
 
 
-def add_objective(prob: OllieProblem, u, wheel, normal, gap_after, rate_after, dt, dt_node) -> None:
+def add_objective(
+    prob: OllieProblem,
+    u,
+    wheel,
+    normal,
+    gap_after,
+    rate_after,
+    dt,
+    dt_node,
+    compliant_wheels: bool = False,
+) -> None:
     """Set every term of ``prob.objective_parts`` (module docstring).
 
     ``wheel`` and ``normal`` are the wheels' and feet's loads [BW] (2, N);
     ``gap_after`` and ``rate_after`` (4, N-1) each wheel's and foot's gap [m]
     and normal velocity [m/s] at the end of the step its load acts over; ``dt``
-    (1, N-1) the steps [s] and ``dt_node`` (1, N) each node's effort weight.
+    (1, N-1) the steps [s] and ``dt_node`` (1, N) each node's effort weight;
+    ``compliant_wheels``: the wheels sink into the ground on springs.
     """
     s = prob.settings
     parts = prob.objective_parts
@@ -74,7 +86,10 @@ def add_objective(prob: OllieProblem, u, wheel, normal, gap_after, rate_after, d
     ringing = ca.vertcat(wheel, normal)[:, :-1] * rate_after**2
     parts["J_S"] = s.contact_rest_weight * ca.sum2(ca.sum1(ringing) * dt)
     if s.graze_weight > 0:
-        grazing = graze_term(gap_after, rate_after, s.graze_reach)
+        # a compliant wheel sinks into the ground as it loads: its approach is
+        # the spring's travel, not a graze, so only the feet are charged then
+        rows = slice(2, 4) if compliant_wheels else slice(0, 4)
+        grazing = graze_term(gap_after[rows, :], rate_after[rows, :], s.graze_reach)
         parts["J_S"] += s.graze_weight * ca.sum2(ca.sum1(grazing) * dt)
     total_products = 0
     weighted = 0

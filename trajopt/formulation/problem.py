@@ -312,7 +312,8 @@ def transcribe(
 
     # ---------------- objective ----------------
     gap_after = ca.vertcat(wheel_gap_next[:, :-1], above_after)
-    add_objective(prob, u, wheel, normal, gap_after, gap_rate_after[:, :-1], dt, dt_node)
+    rate_after = gap_rate_after[:, :-1]
+    add_objective(prob, u, wheel, normal, gap_after, rate_after, dt, dt_node, depth is not None)
     return prob
 
 
