@@ -144,6 +144,33 @@ def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     return np.where(resting, np.abs(normal_speed[1:]), 0.0)
 
 
+def grazing_contact_speed(ref: ReferenceMotion) -> np.ndarray:
+    """(N-1, 4) approach speed [m/s] of each unloaded wheel and foot at a closed gap.
+
+    Columns: :data:`RESTING_CONTACTS`. Entry ``k`` is the contact's speed into
+    its surface at node ``k+1`` where its gap is closed there and it carried
+    no load over step ``k``; zero elsewhere (and where it moves off its
+    surface). A rigid contact at a closed gap that moves into its surface is
+    stopped by it, so a simulator applies a force the file does not have: the
+    graze of an unloaded wheel that rings under the trapezoid rule
+    (docs/physical_fidelity.md, "The back wheel's graze").
+    """
+    from . import kinematics as kin
+    from .model import SkaterParams
+
+    p = SkaterParams.from_dict(ref.meta["params"])
+    geo = kin.evaluate(p, ref["q"], ref["dq"])
+    normal_speed = np.concatenate(
+        [geo["ground_vel"][:, :2, 1], geo["feet_deck_vel"][:, :, 1]], axis=1
+    )  # (N, 4)
+    idx = [ref.contact(name) for name in RESTING_CONTACTS]
+    gap = ref["contact_gap"][:, idx]
+    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
+    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
+    grazing = (gap[1:] < CONTACT_TOL) & (load[:-1] <= LOAD_TOL_BW)
+    return np.where(grazing, np.maximum(-normal_speed[1:], 0.0), 0.0)
+
+
 def step_start_velocity(ref: ReferenceMotion) -> np.ndarray:
     """(N, Q) generalised velocity each node's step starts from: the node's
     own, or at an impact node the one just after the impact (``impact_dq[:,

@@ -11,6 +11,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ollie_env.metrics import grazing_contact_speed
+from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from trajopt.formulation.objective import APPROACH_SMOOTHING, approach_speed, graze_term
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
@@ -127,3 +129,31 @@ def test_with_compliant_wheels_only_the_feet_are_charged():
         values["dq"] = dq
         expected = weight * dt * 2 * (feet - a0)
         assert _j_s(prob, values) - at_rest == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def test_the_metric_sees_an_unloaded_wheel_moving_into_the_ground():
+    ref = ReferenceMotion.load(shipped_reference_path("OD"))
+    before = grazing_contact_speed(ref)
+    assert before.max() < 0.02  # OD rolls on loaded wheels, its feet on the deck
+    nodes = np.arange(3, 7)
+    arrays = dict(ref.arrays)
+    force = arrays["contact_force"].copy()
+    wheels = [ref.contact("back_wheel"), ref.contact("front_wheel")]
+    for c in wheels:
+        force[nodes - 1, c] = 0.0  # the steps into nodes 3-6 carry no wheel load
+    dq = arrays["dq"].copy()
+    dq[nodes, 1] -= 0.3  # the board sinks at 0.3 m/s at those nodes
+    arrays["contact_force"], arrays["dq"] = force, dq
+    after = grazing_contact_speed(ReferenceMotion(arrays, ref.meta))
+    np.testing.assert_allclose(after[nodes - 1, :2], 0.3, atol=0.01)
+    # loaded (OD's back wheel is; its front wheel rests unloaded within 0.1
+    # mm), the same motion is the resting metric's business, not this one's
+    arrays["contact_force"] = ref["contact_force"]
+    loaded = grazing_contact_speed(ReferenceMotion(arrays, ref.meta))
+    assert loaded[nodes - 1, 0].max() == 0.0
+    np.testing.assert_allclose(loaded[nodes - 1, 1], 0.3, atol=0.01)
+    # rising instead, the wheels leave the ground: no approach
+    dq[nodes, 1] += 0.6
+    arrays["contact_force"], arrays["dq"] = force, dq
+    rising = grazing_contact_speed(ReferenceMotion(arrays, ref.meta))
+    assert rising[nodes - 1, :2].max() == 0.0

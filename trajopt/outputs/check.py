@@ -46,6 +46,8 @@ class OneStepSummary:
     #: (N-1,) m, how far a leg passes a hard stop within each step
     #: (:func:`ollie_env.metrics.stop_overshoot`)
     overshoot: np.ndarray | None = None
+    #: (N-1, 4) m/s, :func:`ollie_env.metrics.grazing_contact_speed`
+    grazing: np.ndarray | None = None
 
     def without_strike(self, values: np.ndarray) -> np.ndarray:
         """Per-node ``values`` (N-1,) but the tail strike's node."""
@@ -87,6 +89,7 @@ def one_step_summary(ref: ReferenceMotion, config: SimConfig | None = None) -> O
         metrics.resting_contact_speed(ref),
         integration_defects(ref),
         metrics.stop_overshoot(ref),
+        metrics.grazing_contact_speed(ref),
     )
 
 
@@ -121,6 +124,15 @@ def format_one_step(summary: OneStepSummary) -> str:
         text += (
             f"\n  resting contacts: normal speed p90 {p90:.3f} m/s, max {resting.max():.3f} m/s "
             f"({name}, node {node + 1}); a rigid contact at rest has 0"
+        )
+    grazing = summary.grazing
+    if grazing is not None and grazing.max() > 0:
+        node, contact = np.unravel_index(int(np.argmax(grazing)), grazing.shape)
+        name = metrics.RESTING_CONTACTS[contact].replace("_", " ")
+        text += (
+            f"\n  unloaded contacts at a closed gap: approach max {grazing.max():.3f} m/s "
+            f"({name}, node {node + 1}), {int(np.sum(grazing > 0.02))} over 0.02 m/s; "
+            "a rigid surface stops them"
         )
     return text
 
