@@ -87,6 +87,9 @@ def schedule_from_guess(
     if reading != "gaps":
         loads = np.asarray(loads)
         wheels = wheels & (loads[:2] >= LOAD_MIN)
+    if s.pop_node is not None and s.back_wheel_open_before_pop:
+        # the spinning board lifts its back wheel before the tail strikes
+        wheels[0, max(0, s.pop_node - s.back_wheel_open_before_pop) : s.pop_node] = False
     if reading == "loads":
         foot_min = LOAD_MIN if s.foot_clearance is None else s.foot_touch_load
         feet = loads[2:] >= foot_min

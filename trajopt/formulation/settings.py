@@ -112,6 +112,13 @@ class ProblemSettings:
     #: foot_approach_time [s] it may add its gap over that time (it slows as it nears)
     foot_approach_max: float | None = None
     foot_approach_time: float | None = None
+    #: nodes before pop_node whose back-wheel force the scheduled stages fix
+    #: at zero, under every schedule reading (0: the wheel is closed wherever
+    #: the guess has it on the ground). Once the back foot has left the tail,
+    #: a board spinning at 17-19 rad/s cannot keep its back wheel on the
+    #: ground, and a schedule that closes it there makes the wheel ring
+    #: unloaded (no effect without a pop_node)
+    back_wheel_open_before_pop: int = 0
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -237,6 +244,14 @@ class ProblemSettings:
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")
+        open_nodes = self.back_wheel_open_before_pop
+        if open_nodes < 0:
+            raise ValueError(f"back_wheel_open_before_pop must be >= 0 nodes, got {open_nodes}")
+        if self.pop_node is not None and open_nodes >= self.pop_node:
+            raise ValueError(
+                f"back_wheel_open_before_pop ({open_nodes}) must be less than pop_node "
+                f"({self.pop_node}); without a pop_node it has no effect"
+            )
         for name in ("pop_node", "peak_node"):
             node = getattr(self, name)
             if node is not None and not 1 <= node <= self.nodes - 3:
