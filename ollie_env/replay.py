@@ -147,16 +147,29 @@ def one_step_defects(ref: ReferenceMotion, config: SimConfig | None = None) -> n
     A reference that the simulator reproduces step by step has small defects
     everywhere; large ones show where the two models' contact semantics differ
     (or where the motion is too violent for its step).
+
+    At a tail strike the reference has two velocities, just before and just
+    after the impact (``impact_body_vel``). The step that ends at the strike
+    node is compared with the one before, unless the simulator's tail struck
+    within that step (its tail met the ground a substep early): then with the
+    one after, the state the simulator's step ends in.
     """
     p = SkaterParams.from_dict(ref.meta["params"])
     ground = Ground.from_settings(ref.meta.get("settings", {}))
     sim = OllieSim(p, ground, config or SimConfig())
     order = [ref.body(name) for name in BODY_NAMES]
     vel = ref["body_vel"][:, order]
+    after_impact = {}
+    if "impact_body_vel" in ref.arrays:
+        for i, node in enumerate(np.atleast_1d(ref["impact_nodes"]).astype(int)):
+            after_impact[int(node)] = ref["impact_body_vel"][i, 1][order]
     defects = np.zeros(ref.nodes - 1)
     for k in range(ref.nodes - 1):
         sim.restart()
         sim.set_state_from_reference(ref, k)
         sim.step(ref["u"][k], float(ref["t"][k + 1] - ref["t"][k]))
-        defects[k] = np.linalg.norm(sim.body_state()["vel"] - vel[k + 1], axis=1).max()
+        target = vel[k + 1]
+        if k + 1 in after_impact and sim.deck_strikes["tail"]:
+            target = after_impact[k + 1]
+        defects[k] = np.linalg.norm(sim.body_state()["vel"] - target, axis=1).max()
     return defects

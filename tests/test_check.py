@@ -79,6 +79,41 @@ def test_one_step_defects_are_small_where_the_models_agree_and_flag_a_wrong_effo
     assert np.delete(defects, 10) == pytest.approx(np.delete(summary.defects, 10))
 
 
+def test_a_step_that_ends_in_the_simulators_strike_is_compared_after_the_impact():
+    """Where the simulator's tail meets the ground within the step into the
+    strike node, its step ends after the impact: it is compared with the
+    reference's post-impact velocities, not its pre-impact ones."""
+    import dataclasses
+
+    from ollie_env.model import BODY_NAMES, SkaterParams
+    from ollie_env.replay import one_step_defects
+    from ollie_env.sim import Ground, OllieSim, SimConfig
+    from trajopt.outputs.check import ONE_STEP_MAX
+
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    k = int(ref["impact_nodes"][0])
+    order = [ref.body(name) for name in BODY_NAMES]
+    before, after = ref["impact_body_vel"][0, 0][order], ref["impact_body_vel"][0, 1][order]
+    config = SimConfig()
+    arrays = dict(ref.arrays)
+    arrays["t"] = ref["t"].copy()
+    arrays["t"][k:] += config.physics_dt  # one substep more: the tail strikes within it
+    late = dataclasses.replace(ref, arrays=arrays)
+    p = SkaterParams.from_dict(ref.meta["params"])
+    sim = OllieSim(p, Ground.from_settings(ref.meta["settings"]), config)
+    sim.set_state_from_reference(late, k - 1)
+    sim.step(late["u"][k - 1], float(late["t"][k] - late["t"][k - 1]))
+    assert sim.deck_strikes["tail"]
+    vel = sim.body_state()["vel"]
+    to_after = np.linalg.norm(vel - after, axis=1).max()
+    to_before = np.linalg.norm(vel - before, axis=1).max()
+    assert to_after < ONE_STEP_MAX < to_before
+    assert one_step_defects(late)[k - 1] == pytest.approx(to_after)
+    # on time, the simulator's tail has not struck yet: compared before the impact
+    shipped = one_step_defects(ref)[k - 1]
+    assert shipped < ONE_STEP_MAX
+
+
 def test_check_one_step_prints_the_defects(capsys):
     from trajopt.cli import main
 
