@@ -301,7 +301,11 @@ class ProblemSettings:
 
 #: What each manoeuvre changes from the base settings (the authors' set-up).
 MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
-    "SO": {},
+    # SO's and OU's back wheel is left free over the two nodes before the
+    # strike, where the spinning board lifts it; RO keeps it closed, as its
+    # rolling solves track more often so (docs/physical_fidelity.md, "The
+    # back wheel's graze")
+    "SO": {"back_wheel_open_before_pop": 2},
     "RO": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0, "ground_penalty_gain": 10.0},
     "OD": {
         "initial_speed_max": 5.0,
@@ -325,6 +329,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         # time instead, a hop the simulator's foot does not make
         # (docs/physical_fidelity.md, "OU's touch load")
         "foot_touch_load": 15.0,
+        "back_wheel_open_before_pop": 2,
     },
 }
 
