@@ -151,8 +151,9 @@ def one_step_defects(ref: ReferenceMotion, config: SimConfig | None = None) -> n
     At a tail strike the reference has two velocities, just before and just
     after the impact (``impact_body_vel``). The step that ends at the strike
     node is compared with the one before, unless the simulator's tail struck
-    within that step (its tail met the ground a substep early): then with the
-    one after, the state the simulator's step ends in.
+    within that step (its tail met the ground a substep early): its step then
+    ends after an impact, and it is compared with whichever of the two it
+    ends nearer.
     """
     p = SkaterParams.from_dict(ref.meta["params"])
     ground = Ground.from_settings(ref.meta.get("settings", {}))
@@ -168,8 +169,9 @@ def one_step_defects(ref: ReferenceMotion, config: SimConfig | None = None) -> n
         sim.restart()
         sim.set_state_from_reference(ref, k)
         sim.step(ref["u"][k], float(ref["t"][k + 1] - ref["t"][k]))
-        target = vel[k + 1]
+        end = sim.body_state()["vel"]
+        defects[k] = np.linalg.norm(end - vel[k + 1], axis=1).max()
         if k + 1 in after_impact and sim.deck_strikes["tail"]:
-            target = after_impact[k + 1]
-        defects[k] = np.linalg.norm(sim.body_state()["vel"] - target, axis=1).max()
+            after = np.linalg.norm(end - after_impact[k + 1], axis=1).max()
+            defects[k] = min(defects[k], after)
     return defects

@@ -82,7 +82,7 @@ def test_one_step_defects_are_small_where_the_models_agree_and_flag_a_wrong_effo
 def test_a_step_that_ends_in_the_simulators_strike_is_compared_after_the_impact():
     """Where the simulator's tail meets the ground within the step into the
     strike node, its step ends after the impact: it is compared with the
-    reference's post-impact velocities, not its pre-impact ones."""
+    nearer of the reference's two velocities there, here the post-impact one."""
     import dataclasses
 
     from ollie_env.model import BODY_NAMES, SkaterParams
@@ -108,7 +108,7 @@ def test_a_step_that_ends_in_the_simulators_strike_is_compared_after_the_impact(
     to_after = np.linalg.norm(vel - after, axis=1).max()
     to_before = np.linalg.norm(vel - before, axis=1).max()
     assert to_after < ONE_STEP_MAX < to_before
-    assert one_step_defects(late)[k - 1] == pytest.approx(to_after)
+    assert one_step_defects(late)[k - 1] == pytest.approx(min(to_after, to_before))
     # on time, the simulator's tail has not struck yet: compared before the impact
     shipped = one_step_defects(ref)[k - 1]
     assert shipped < ONE_STEP_MAX
