@@ -115,6 +115,25 @@ LOAD_TOL_BW = 0.01
 RESTING_CONTACTS = ("back_wheel", "front_wheel", "back_foot", "front_foot")
 
 
+def _wheels_and_feet(ref: ReferenceMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per node, each of :data:`RESTING_CONTACTS`' normal speed off its surface
+    [m/s] (world vertical for a wheel, the deck normal for a foot), its gap [m]
+    and its load [rider BW]: three (N, 4) arrays."""
+    from . import kinematics as kin
+    from .model import SkaterParams
+
+    p = SkaterParams.from_dict(ref.meta["params"])
+    geo = kin.evaluate(p, ref["q"], ref["dq"])
+    normal_speed = np.concatenate(
+        [geo["ground_vel"][:, :2, 1], geo["feet_deck_vel"][:, :, 1]], axis=1
+    )
+    idx = [ref.contact(name) for name in RESTING_CONTACTS]
+    gap = ref["contact_gap"][:, idx]
+    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
+    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
+    return normal_speed, gap, load
+
+
 def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     """(N-1, 4) normal speed [m/s] of each resting wheel and foot at a step's end.
 
@@ -127,18 +146,7 @@ def resting_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     closed contact can ring, its normal velocity flipping sign node to node
     while its gap stays zero (docs/physical_fidelity.md).
     """
-    from . import kinematics as kin
-    from .model import SkaterParams
-
-    p = SkaterParams.from_dict(ref.meta["params"])
-    geo = kin.evaluate(p, ref["q"], ref["dq"])
-    normal_speed = np.concatenate(
-        [geo["ground_vel"][:, :2, 1], geo["feet_deck_vel"][:, :, 1]], axis=1
-    )  # (N, 4)
-    idx = [ref.contact(name) for name in RESTING_CONTACTS]
-    gap = ref["contact_gap"][:, idx]
-    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
-    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
+    normal_speed, gap, load = _wheels_and_feet(ref)
     closed = gap < CONTACT_TOL
     resting = closed[:-1] & closed[1:] & (load[:-1] > LOAD_TOL_BW)
     return np.where(resting, np.abs(normal_speed[1:]), 0.0)
@@ -155,18 +163,7 @@ def grazing_contact_speed(ref: ReferenceMotion) -> np.ndarray:
     graze of an unloaded wheel that rings under the trapezoid rule
     (docs/physical_fidelity.md, "The back wheel's graze").
     """
-    from . import kinematics as kin
-    from .model import SkaterParams
-
-    p = SkaterParams.from_dict(ref.meta["params"])
-    geo = kin.evaluate(p, ref["q"], ref["dq"])
-    normal_speed = np.concatenate(
-        [geo["ground_vel"][:, :2, 1], geo["feet_deck_vel"][:, :, 1]], axis=1
-    )  # (N, 4)
-    idx = [ref.contact(name) for name in RESTING_CONTACTS]
-    gap = ref["contact_gap"][:, idx]
-    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
-    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
+    normal_speed, gap, load = _wheels_and_feet(ref)
     grazing = (gap[1:] < CONTACT_TOL) & (load[:-1] <= LOAD_TOL_BW)
     return np.where(grazing, np.maximum(-normal_speed[1:], 0.0), 0.0)
 
