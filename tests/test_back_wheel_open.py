@@ -2,9 +2,10 @@
 scheduled stages over the nodes just before the tail strike.
 
 Once the back foot has left the tail, the board spins at 17-19 rad/s about a
-point near its back wheel, and a free board spinning that fast cannot keep
-the wheel on the ground. A schedule that closes the wheel's gap there leaves
-the optimiser one way to meet it: an unloaded wheel that rings at zero gap.
+point near its back wheel, the solutions put no load on the wheel, and the
+simulator's board lifts it. A schedule that keeps the wheel's gap closed
+there leaves the optimiser one way to meet it: an unloaded wheel that rings
+at zero gap.
 """
 
 from __future__ import annotations

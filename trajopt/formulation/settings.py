@@ -115,9 +115,9 @@ class ProblemSettings:
     #: nodes before pop_node whose back-wheel force the scheduled stages fix
     #: at zero, under every schedule reading (0: the wheel is closed wherever
     #: the guess has it on the ground). Once the back foot has left the tail,
-    #: a board spinning at 17-19 rad/s cannot keep its back wheel on the
-    #: ground, and a schedule that closes it there makes the wheel ring
-    #: unloaded (no effect without a pop_node)
+    #: the solutions put no load on the back wheel and the simulator's
+    #: spinning board lifts it; a schedule that keeps its gap closed there
+    #: makes the wheel ring unloaded (no effect without a pop_node)
     back_wheel_open_before_pop: int = 0
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
