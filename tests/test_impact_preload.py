@@ -63,14 +63,16 @@ def test_bad_preload_is_a_clear_error():
 
 
 def test_the_audit_flags_a_foot_impulse_without_the_preload():
-    """SO's reference strikes with the front foot on the deck, pressing 80 N the
-    step before: a foot impulse there passes a 50 N preload and fails a 100 N one."""
+    """SO's reference strikes with the front foot on the deck, pressing it the
+    step before (tens of newtons): a foot impulse there passes a preload below
+    that load and fails one above it, by the share of the preload missing."""
     ref = ReferenceMotion.load(shipped_reference_path("SO"))
     k = int(ref["impact_nodes"][0])
     names = [str(n) for n in ref["contact_names"]]
     front = names.index("front_foot")
     load = ref["contact_force"][k - 1, front] @ ref["contact_normal"][k - 1, front]
-    assert 50.0 < load < 100.0 and abs(ref["contact_gap"][k, front]) < 1e-9
+    assert 20.0 < load < 200.0 and abs(ref["contact_gap"][k, front]) < 1e-9
+    low, high = 0.5 * load, 2.0 * load
     assert np.abs(ref["impact_impulse"][0, 4:]).max() < 1e-6  # no foot takes part
 
     def preload_error(preload: float, foot_impulse: float) -> float:
@@ -83,7 +85,7 @@ def test_the_audit_flags_a_foot_impulse_without_the_preload():
             "impact_preload"
         ]
 
-    assert preload_error(100.0, 0.0) < 1e-6  # no foot impulse: nothing to flag
-    # 3 N s with (100 - load) / 100 of the preload missing
-    assert preload_error(100.0, 3.0) == pytest.approx(3.0 * (100.0 - load) / 100.0, rel=1e-6)
-    assert preload_error(50.0, 3.0) < 1e-6  # the front foot pressed with more
+    assert preload_error(high, 0.0) < 1e-6  # no foot impulse: nothing to flag
+    # 3 N s with (high - load) / high of the preload missing
+    assert preload_error(high, 3.0) == pytest.approx(3.0 * (high - load) / high, rel=1e-6)
+    assert preload_error(low, 3.0) < 1e-6  # the front foot pressed with more

@@ -122,7 +122,9 @@ def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(solve_c
 def test_a_failed_unscheduled_stage_with_nothing_solved_restarts_from_the_scheduled_end():
     """Not from its own (possibly diverged) point: the next stage's first iterate is
     where the scheduled stage ended."""
-    params, settings = build_settings("SO", {"nodes": 12, "pop_node": 4, "peak_node": 7})
+    # a 12-node SO with the back wheel closed to the strike, as the toy was set up
+    toy = {"nodes": 12, "pop_node": 4, "peak_node": 7, "back_wheel_open_before_pop": 0}
+    params, settings = build_settings("SO", toy)
     stages = (
         solve_module.Stage(True, 15, 1e-4, friction_smoothing=0.5),  # smooth: never "solved"
         solve_module.Stage(False, 4, 1e-8),  # runs out of iterations
