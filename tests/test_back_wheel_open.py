@@ -18,8 +18,8 @@ from trajopt.formulation.settings import build_settings
 from trajopt.solver.guess import initial_guess
 
 
-def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps", **extra):
-    p, s = build_settings(manoeuvre, {"back_wheel_open_before_pop": nodes, **extra})
+def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps"):
+    p, s = build_settings(manoeuvre, {"back_wheel_open_before_pop": nodes})
     guess = initial_guess(p, s)
     if reading != "gaps":  # a guess as a solution carries it: every contact loaded
         guess[SOLUTION_LOADS] = np.full((4, s.nodes), 100.0)

@@ -53,45 +53,44 @@ def solve_point(
     ``start_grid``: the start grid's bits (``trajopt.solver.grid``), so that a
     point solves the same on whichever machine of a cluster runs it.
     """
-    from trajopt.solver.grid import set_start_grid_bits
+    from trajopt.solver import grid
     from trajopt.solver.interrupt import STOP, Interrupted
 
     start = time.perf_counter()
     row: dict[str, Any] = {**point, **dict.fromkeys(RESULT_COLUMNS, "")}
     row.update(start="cold", solved=False)
     STOP.signum = None  # a worker runs many points: each starts afresh
-    set_start_grid_bits(start_grid)
-    timer = threading.Timer(time_limit, _time_up)
-    timer.daemon = True
-    timer.start()
-    try:
-        from trajopt.outputs.export import solution_reference
-        from trajopt.formulation.settings import build_settings
-        from trajopt.outputs.two_pass import solve_cold_two_pass
+    with grid.start_grid(start_grid):  # put back after the point
+        timer = threading.Timer(time_limit, _time_up)
+        timer.daemon = True
+        timer.start()
+        try:
+            from trajopt.outputs.export import solution_reference
+            from trajopt.formulation.settings import build_settings
+            from trajopt.outputs.two_pass import solve_cold_two_pass
 
-        params, settings = build_settings(manoeuvre, {**fixed, **point})
-        result = None
-        if warm_path is not None:
-            result = _solve_warm(params, settings, warm_path)
-            row["start"] = f"warm from {Path(warm_path).name}"
-        if result is None or not result.solved:
-            if result is not None:
-                row["start"] = f"cold (warm from {Path(warm_path).name} did not solve)"
-            result = solve_cold_two_pass(params, settings, printer=None)
-        ref = solution_reference(params, result.problem.settings, result)
-        row.update(_result_columns(ref, result))
-        if row["solved"]:
-            ref.save(reference_path)
-            row["reference"] = str(Path(reference_path).name)
-    except Interrupted as stop:
-        timed_out = stop.signum == signal.SIGALRM
-        row["status"] = f"timed out after {time_limit:g} s" if timed_out else str(stop)
-    except Exception as exc:  # a point must never stop the study  # noqa: BLE001
-        row["status"] = f"error: {type(exc).__name__}: {exc}"
-    finally:
-        timer.cancel()
-        STOP.signum = None
-        set_start_grid_bits(None)
+            params, settings = build_settings(manoeuvre, {**fixed, **point})
+            result = None
+            if warm_path is not None:
+                result = _solve_warm(params, settings, warm_path)
+                row["start"] = f"warm from {Path(warm_path).name}"
+            if result is None or not result.solved:
+                if result is not None:
+                    row["start"] = f"cold (warm from {Path(warm_path).name} did not solve)"
+                result = solve_cold_two_pass(params, settings, printer=None)
+            ref = solution_reference(params, result.problem.settings, result)
+            row.update(_result_columns(ref, result))
+            if row["solved"]:
+                ref.save(reference_path)
+                row["reference"] = str(Path(reference_path).name)
+        except Interrupted as stop:
+            timed_out = stop.signum == signal.SIGALRM
+            row["status"] = f"timed out after {time_limit:g} s" if timed_out else str(stop)
+        except Exception as exc:  # a point must never stop the study  # noqa: BLE001
+            row["status"] = f"error: {type(exc).__name__}: {exc}"
+        finally:
+            timer.cancel()
+            STOP.signum = None
     row["wall_time_s"] = round(time.perf_counter() - start, 2)
     return row
 
