@@ -10,7 +10,9 @@ the raw rows as JSON.
     python benchmarks/trajopt_bench.py --seeds 20 --jobs 2 --out benchmarks/results
 
 ``--set KEY=VALUE`` (repeatable) benchmarks a setting instead of the defaults;
-give it its own ``--out``.
+give it its own ``--out``. ``--keep DIR`` also writes each solved reference
+there (``so_default.npz``, ``so_seed3.npz``, ...), so that the same solves can
+be replayed: ``python -m trajopt check DIR/*.npz``.
 """
 
 from __future__ import annotations
@@ -38,14 +40,21 @@ from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 
 
-def run_one(job: tuple[str, int | None, int, dict[str, str]]) -> dict:
-    manoeuvre, seed, nodes, overrides = job
+def kept_path(folder: Path, manoeuvre: str, seed: int | None) -> Path:
+    """Where ``--keep`` writes the reference of one (manoeuvre, seed)."""
+    return folder / f"{manoeuvre.lower()}_{'default' if seed is None else f'seed{seed}'}.npz"
+
+
+def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None]) -> dict:
+    manoeuvre, seed, nodes, overrides, keep = job
     params, settings = build_settings(manoeuvre, {**overrides, "nodes": nodes})
     start = time.perf_counter()
     result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
     ref = solution_reference(params, result.problem.settings, result)
     evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
+    if keep is not None and ref.meta["solver"]["solved"]:
+        ref.save(kept_path(keep, manoeuvre, seed))
     return {
         "manoeuvre": manoeuvre,
         "seed": seed,
@@ -103,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for every solve"
     )
+    parser.add_argument("--keep", type=Path, help="folder to write each solved reference to")
     args = parser.parse_args(argv)
     try:  # a bad setting fails now, not in a worker
         overrides = parse_overrides(args.set)
@@ -111,12 +121,14 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"error: --set: {exc}") from None
     jobs = [
-        (m.upper(), seed, args.nodes, overrides)
+        (m.upper(), seed, args.nodes, overrides, args.keep)
         for m in args.manoeuvres
         for seed in [None, *range(1, args.seeds + 1)]
     ]
     rows = []
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(run_one, jobs):
             rows.append(row)

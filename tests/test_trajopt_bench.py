@@ -40,3 +40,15 @@ def test_the_table_counts_solved_and_optimised_solves_per_manoeuvre():
     # a solve that failed is not counted as optimised, whatever its label
     # manoeuvres in the toolkit's order, whatever order the rows came in
     assert lines.index(so) < lines.index(od)
+
+
+def test_kept_references_are_named_by_manoeuvre_and_seed(tmp_path):
+    names = {bench.kept_path(tmp_path, m, s).name for m in ("SO", "OU") for s in (None, 1, 2)}
+    assert names == {
+        "so_default.npz",
+        "so_seed1.npz",
+        "so_seed2.npz",
+        "ou_default.npz",
+        "ou_seed1.npz",
+        "ou_seed2.npz",
+    }
