@@ -39,16 +39,9 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):  # one BLAS thread per
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
-from ollie_env.metrics import peak_grf_bw  # noqa: E402
-from ollie_env.reference import ReferenceMotion  # noqa: E402
 from ollie_env.sim import SimConfig  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
-from trajopt.outputs.check import (  # noqa: E402
-    BOARD_RMS_TARGET,
-    EVENT_TARGET,
-    check_reference,
-    one_step_summary,
-)
+from trajopt.outputs.check import BOARD_RMS_TARGET, EVENT_TARGET, target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 from trajopt.solver.grid import (  # noqa: E402
@@ -93,27 +86,8 @@ def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig, Path | N
         return row
     if keep is not None:
         ref.save(kept_path(keep, manoeuvre, label, seed))
-    row.update(contact_sequence=result.contact_sequence, **measure(ref, config))
+    row.update(contact_sequence=result.contact_sequence, **target_measures(ref, config))
     return row
-
-
-def measure(ref: ReferenceMotion, config: SimConfig | None = None) -> dict:
-    """A reference measured as the targets are: the tracking replay (board RMS
-    [m], worst contact event [nodes], ollie, targets met), the one-step
-    defects away from the strike (p90, max [m/s]) and the peak GRFs [BW]."""
-    tracking = check_reference(ref, config=config)[1]
-    one_step = one_step_summary(ref, config)
-    grf = peak_grf_bw(ref)
-    return {
-        "board_rms": tracking.board_rms,
-        "worst_event": tracking.worst_event,
-        "ollie": tracking.success,
-        "tracks": tracking.meets_targets,
-        "one_step_p90": one_step.p90,
-        "one_step_max": float(one_step.away.max()),
-        "takeoff_bw": grf["takeoff"],
-        "landing_bw": grf["landing"],
-    }
 
 
 def describe(row: dict) -> str:

@@ -12,7 +12,10 @@ the raw rows as JSON.
 ``--set KEY=VALUE`` (repeatable) benchmarks a setting instead of the defaults;
 give it its own ``--out``. ``--keep DIR`` also writes each solved reference
 there (``so_default.npz``, ``so_seed3.npz``, ...), so that the same solves can
-be replayed: ``python -m trajopt check DIR/*.npz``.
+be replayed: ``python -m trajopt check DIR/*.npz``. ``--replay`` measures each
+solved reference as the physical-fidelity targets do
+(:func:`trajopt.outputs.check.target_measures`), and the table gains how many
+pass the tracking check and their median board RMS.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
+from trajopt.outputs.check import target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 
@@ -45,20 +49,21 @@ def kept_path(folder: Path, manoeuvre: str, seed: int | None) -> Path:
     return folder / f"{manoeuvre.lower()}_{'default' if seed is None else f'seed{seed}'}.npz"
 
 
-def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None]) -> dict:
-    manoeuvre, seed, nodes, overrides, keep = job
+def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool]) -> dict:
+    manoeuvre, seed, nodes, overrides, keep, replay = job
     params, settings = build_settings(manoeuvre, {**overrides, "nodes": nodes})
     start = time.perf_counter()
     result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
     ref = solution_reference(params, result.problem.settings, result)
     evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
-    if keep is not None and ref.meta["solver"]["solved"]:
+    solved = bool(ref.meta["solver"]["solved"])
+    if keep is not None and solved:
         ref.save(kept_path(keep, manoeuvre, seed))
-    return {
+    row = {
         "manoeuvre": manoeuvre,
         "seed": seed,
-        "solved": bool(ref.meta["solver"]["solved"]),
+        "solved": solved,
         "status": result.status,
         "J_P": result.objective["J_P"],
         "iterations": result.iterations,
@@ -79,26 +84,42 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None]) -> di
             for entry in result.stage_log
         ],
     }
+    if replay and solved:  # after the wall time: the replay is not the solve's
+        row.update(target_measures(ref))
+    return row
 
 
 def table(rows: list[dict], nodes: int) -> str:
-    lines = [
+    """Markdown: one row per manoeuvre, in the toolkit's order. Rows with a
+    replay (``--replay``) add how many solved references pass the tracking
+    check and their median board RMS."""
+    replayed = any("tracks" in r for r in rows)
+    head = (
         f"| manoeuvre (N = {nodes}) | solved | optimised contact sequence | median wall [s] | "
-        "max wall [s] | median iterations | function evals / IPOPT rest [%] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+        "max wall [s] | median iterations | function evals / IPOPT rest [%] |"
+    )
+    if replayed:
+        head += " passes the tracking check | median board RMS |"
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for m in sorted({r["manoeuvre"] for r in rows}, key=MANOEUVRES.index):
         mine = [r for r in rows if r["manoeuvre"] == m]
         walls = [r["wall_time"] for r in mine]
         evals = sum(r["function_eval_time"] for r in mine) / max(sum(walls), 1e-9)
         # "optimised; kept by the second pass": the first pass's own sequence
         optimised = sum(r["solved"] and r["contact_sequence"].startswith("optimised") for r in mine)
-        lines.append(
+        line = (
             f"| {m} | {sum(r['solved'] for r in mine)}/{len(mine)} | {optimised}/{len(mine)} | "
             f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
             f"{statistics.median(r['iterations'] for r in mine):.0f} | "
             f"{100 * evals:.0f} / {100 * (1 - evals):.0f} |"
         )
+        if replayed:
+            measured = [r for r in mine if "tracks" in r]
+            rms = statistics.median(r["board_rms"] for r in measured) if measured else None
+            line += f" {sum(r['tracks'] for r in measured)}/{len(measured)} | " + (
+                f"{100 * rms:.1f} cm |" if rms is not None else " |"
+            )
+        lines.append(line)
     return "\n".join(lines)
 
 
@@ -113,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for every solve"
     )
     parser.add_argument("--keep", type=Path, help="folder to write each solved reference to")
+    parser.add_argument(
+        "--replay", action="store_true", help="also replay each solved reference in the simulator"
+    )
     args = parser.parse_args(argv)
     try:  # a bad setting fails now, not in a worker
         overrides = parse_overrides(args.set)
@@ -121,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"error: --set: {exc}") from None
     jobs = [
-        (m.upper(), seed, args.nodes, overrides, args.keep)
+        (m.upper(), seed, args.nodes, overrides, args.keep, args.replay)
         for m in args.manoeuvres
         for seed in [None, *range(1, args.seeds + 1)]
     ]

@@ -52,3 +52,19 @@ def test_kept_references_are_named_by_manoeuvre_and_seed(tmp_path):
         "ou_seed1.npz",
         "ou_seed2.npz",
     }
+
+
+def test_replayed_rows_add_the_tracking_columns():
+    rows = [
+        {**_row("RO", True, "optimised", 10.0), "tracks": True, "board_rms": 0.02},
+        {**_row("RO", True, "optimised", 12.0), "tracks": False, "board_rms": 0.05},
+        {**_row("RO", True, "optimised", 14.0), "tracks": True, "board_rms": 0.01},
+        _row("RO", False, "optimised", 50.0),  # not solved: not replayed
+    ]
+    lines = bench.table(rows, 60).splitlines()
+    assert lines[0].endswith("| passes the tracking check | median board RMS |")
+    assert lines[1].count("---") == lines[0].count("|") - 1
+    ro = lines[2].split("|")
+    assert ro[8:10] == [" 2/3 ", " 2.0 cm "]
+    # without replays the table keeps its seven columns
+    assert "tracking" not in bench.table([_row("RO", True, "optimised", 1.0)], 60)

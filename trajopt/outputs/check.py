@@ -199,6 +199,27 @@ def check_reference(
     return check_replays(ref, gains, config)[0]
 
 
+def target_measures(ref: ReferenceMotion, config: SimConfig | None = None) -> dict:
+    """A reference measured as the physical-fidelity targets are: the tracking
+    replay (``board_rms`` [m], ``worst_event`` [nodes], ``ollie``, ``tracks``:
+    the tracking targets met), the one-step defects away from the strike
+    (``one_step_p90``, ``one_step_max`` [m/s]) and the peak take-off and
+    landing GRFs (``takeoff_bw``, ``landing_bw`` [rider BW])."""
+    tracking = check_reference(ref, config=config)[1]
+    one_step = one_step_summary(ref, config)
+    grf = metrics.peak_grf_bw(ref)
+    return {
+        "board_rms": tracking.board_rms,
+        "worst_event": tracking.worst_event,
+        "ollie": tracking.success,
+        "tracks": tracking.meets_targets,
+        "one_step_p90": one_step.p90,
+        "one_step_max": float(one_step.away.max()),
+        "takeoff_bw": grf["takeoff"],
+        "landing_bw": grf["landing"],
+    }
+
+
 def format_rows(name: str, rows: list[CheckRow]) -> str:
     lines = [
         f"{name}",
