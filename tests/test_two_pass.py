@@ -15,7 +15,12 @@ from trajopt.outputs import two_pass
 from trajopt.outputs.export import solution_reference
 from trajopt.solver.guess import initial_guess
 from trajopt.solver.solve import resume, solve_cold
-from trajopt.solver.stages import DEFAULT_STAGES, SCHEDULED_STAGES, UNSCHEDULED_STAGES
+from trajopt.solver.stages import (
+    DEFAULT_STAGES,
+    SCHEDULED_STAGES,
+    UNSCHEDULED_STAGES,
+    stage_mode,
+)
 
 
 def _guess_with_loads(manoeuvre: str, **overrides):
@@ -94,7 +99,7 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
     params, settings, first = first_pass
     readings = []
 
-    def unsolved(params, settings, reference, printer=None, schedule_reading="gaps"):
+    def unsolved(params, settings, reference, printer=None, schedule_reading="gaps", stages=None):
         readings.append(schedule_reading)
         return dataclasses.replace(first, success=False, stage_log=[{"stage": "x"}])
 
@@ -115,7 +120,9 @@ def test_the_first_reading_is_the_settings_and_a_solved_one_ends_the_search(
     assert two_pass.reading_order(settings) == ("gaps", "wheel loads", "loads")
     readings = []
 
-    def solved_under_gaps(params, settings, reference, printer=None, schedule_reading="gaps"):
+    def solved_under_gaps(
+        params, settings, reference, printer=None, schedule_reading="gaps", stages=None
+    ):
         readings.append(schedule_reading)
         solved = schedule_reading == "gaps"
         return dataclasses.replace(first, success=solved, stage_log=[{"stage": "x"}])
@@ -129,6 +136,25 @@ def test_the_first_reading_is_the_settings_and_a_solved_one_ends_the_search(
     ]
     with pytest.raises(ValueError, match="polish_first_reading must be one of"):
         build_settings("SO", {"polish_first_reading": "forces"})
+
+
+def test_the_second_pass_skips_the_smooth_stages_only_when_asked(first_pass, monkeypatch):
+    params, settings, first = first_pass
+    given = []
+
+    def record(params, settings, reference, printer=None, schedule_reading="gaps", stages=None):
+        given.append(stages)
+        return dataclasses.replace(first, stage_log=[{"stage": "x"}])
+
+    monkeypatch.setattr(two_pass, "solve_warm", record)
+    two_pass.second_pass(params, settings, dataclasses.replace(first), printer=None)
+    straight = dataclasses.replace(settings, polish_smooth=False)
+    two_pass.second_pass(params, straight, dataclasses.replace(first), printer=None)
+    assert given[0] == DEFAULT_STAGES
+    assert [stage_mode(stage) for stage in given[1]] == ["coulomb", "unscheduled", "unscheduled"]
+    # the exact-friction stage starts from a solution: IPOPT warm-started there
+    assert given[1][0].warm_first and not any(stage.warm_first for stage in DEFAULT_STAGES)
+    assert given[1][1:] == UNSCHEDULED_STAGES
 
 
 def test_one_pass_when_the_setting_is_off(first_pass):
@@ -211,3 +237,26 @@ def test_an_optimised_second_pass_stands_and_one_pass_runs_every_stage(first_pas
     alone = dataclasses.replace(first)
     assert two_pass.both_passes(params, off, alone, printer=None) is alone
     assert not resumes
+
+
+def test_a_warm_first_stage_starts_ipopt_warm_even_as_the_first(monkeypatch):
+    from trajopt.solver import solve as solve_module
+    from trajopt.solver.stages import COULOMB_FIRST_STAGES, COULOMB_STAGE
+
+    params, settings = build_settings("SO", {})
+    guess = initial_guess(params, settings)
+    run = solve_module.StagedSolve(params, settings, guess, guess, None, 0)
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def record(stage, warm):
+        seen.append(warm)
+        raise Stop  # the options are all this test needs, not the solve
+
+    monkeypatch.setattr(solve_module, "ipopt_options", record)
+    for stage in (COULOMB_FIRST_STAGES[0], COULOMB_STAGE):
+        with pytest.raises(Stop):
+            run.run_stage(0, stage)
+    assert seen == [True, False]

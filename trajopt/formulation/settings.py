@@ -139,6 +139,9 @@ class ProblemSettings:
     #: SCHEDULE_READINGS' order ("loads": the feet closed only where the first
     #: pass loads them with foot_touch_load, so the rest must clear the deck)
     polish_first_reading: str = "gaps"
+    #: the second pass starts with the smooth-friction stages; False: with the exact-friction
+    #: stage, from the first pass's solution (complementary already), IPOPT warm-started
+    polish_smooth: bool = True
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
     #: is lower (optimised sequences more often, tracked worse: physical_fidelity.md, Harvesting)

@@ -24,7 +24,13 @@ from trajopt.formulation.settings import SCHEDULE_READINGS, ProblemSettings
 from trajopt.outputs.export import solution_reference
 from trajopt.solver.result import is_optimised
 from trajopt.solver.solve import SolveResult, resume, solve_cold, solve_warm
-from trajopt.solver.stages import DEFAULT_STAGES, SCHEDULED_STAGES, UNSCHEDULED_STAGES, Stage
+from trajopt.solver.stages import (
+    COULOMB_FIRST_STAGES,
+    DEFAULT_STAGES,
+    SCHEDULED_STAGES,
+    UNSCHEDULED_STAGES,
+    Stage,
+)
 
 Printer = Callable[[str], None] | None
 
@@ -58,7 +64,14 @@ def second_pass(
     for reading in reading_order(settings):
         if printer:
             printer(f"second pass: foot_clearance {clearance:g} m, contacts read off the {reading}")
-        second = solve_warm(params, polished, first, printer=printer, schedule_reading=reading)
+        second = solve_warm(
+            params,
+            polished,
+            first,
+            printer=printer,
+            schedule_reading=reading,
+            stages=second_pass_stages(settings),
+        )
         log += [dict(e, **{"pass": 2, "schedule_reading": reading}) for e in second.stage_log]
         wall, iterations = wall + second.wall_time, iterations + second.iterations
         if second.solved:
@@ -71,6 +84,12 @@ def second_pass(
         printer("second pass: did not solve; the first pass's solution stands")
     chosen.stage_log, chosen.wall_time, chosen.iterations = log, wall, iterations
     return chosen
+
+
+def second_pass_stages(settings: ProblemSettings) -> tuple[Stage, ...]:
+    """The second pass's stages: every stage, or under ``settings.polish_smooth``
+    false the exact-friction stage (warm-started) and the unscheduled ones."""
+    return DEFAULT_STAGES if settings.polish_smooth else COULOMB_FIRST_STAGES
 
 
 def reading_order(settings: ProblemSettings) -> tuple[str, ...]:

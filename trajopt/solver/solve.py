@@ -127,7 +127,7 @@ class StagedSolve:
         the variant's, by default :meth:`bounds_for` the stage's)."""
         full, mode = self.full, stage_mode(stage)
         b = bounds if bounds is not None else self.bounds_for(stage)
-        opts = ipopt_options(stage, warm=index > 0)
+        opts = ipopt_options(stage, warm=index > 0 or stage.warm_first)
         label = label or stage_label(index, stage)
         STOP.check(f"{label}, before it started")
         # every stage has the callback: it also ends IPOPT when a stop is asked for

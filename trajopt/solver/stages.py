@@ -8,6 +8,7 @@ solve moves from one stage to the next is :class:`trajopt.solver.solve.StagedSol
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 COMPLEMENTARITY_TOL = 1e-6
@@ -36,6 +37,9 @@ class Stage:
     #: abandon the stage once J_P exceeds this: it started from a complementary
     #: point and diverged (docs/formulation.md, "Why the stages are as they are")
     abort_jp: float = float("inf")
+    #: IPOPT's warm-start options even as a solve's first stage, whose start
+    #: is then a solution's (by default only a stage that follows another has them)
+    warm_first: bool = False
 
 
 #: the scheduled problem with exact Coulomb friction: optimality to 1e-6, not
@@ -65,6 +69,11 @@ DEFAULT_STAGES = (
 #: pass's unscheduled stages")
 SCHEDULED_STAGES = tuple(stage for stage in DEFAULT_STAGES if stage.scheduled)
 UNSCHEDULED_STAGES = tuple(stage for stage in DEFAULT_STAGES if not stage.scheduled)
+
+#: a second pass without the smooth-friction stages (settings.polish_smooth
+#: false): its start, the first pass's solution, is already complementary
+#: under exact friction, which the smooth stages would first undo
+COULOMB_FIRST_STAGES = (dataclasses.replace(COULOMB_STAGE, warm_first=True), *UNSCHEDULED_STAGES)
 
 
 def stage_mode(stage: Stage) -> str:
