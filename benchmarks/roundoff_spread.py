@@ -141,8 +141,8 @@ def run_job(
 
 def shipped_row(manoeuvre: str) -> dict:
     """The shipped reference, measured the same way (made on another machine)."""
-    from benchmarks.fidelity_seeds import measure
     from ollie_env.reference import ReferenceMotion, shipped_reference_path
+    from trajopt.outputs.check import target_measures
 
     path = shipped_reference_path(manoeuvre)
     ref = ReferenceMotion.load(path)
@@ -152,7 +152,7 @@ def shipped_row(manoeuvre: str) -> dict:
         "solved": True,
         "contact_sequence": ref.meta["solver"].get("contact_sequence", ""),
         "wall_time": ref.meta["solver"].get("wall_time_s"),
-        **measure(ref),
+        **target_measures(ref),
         **solver_facts(path),
         "digest": digest(path),
     }

@@ -73,3 +73,11 @@ def test_a_row_per_solve_and_unsolved_ones_kept():
     same = {**solved, "variant": "Prescott"}
     summary = roundoff.distinct_results([shipped, solved, same, failed])
     assert summary == "Per manoeuvre: SO: 2 of 3 solved, 1 distinct, 0 track.\n"
+
+
+def test_the_shipped_row_is_measured_as_the_targets_are():
+    row = roundoff.shipped_row("OD")
+    assert row["variant"] == "shipped" and row["solved"]
+    # the shipped OD tracks (the check's own numbers: docs/check.md)
+    assert row["tracks"] and row["board_rms"] < 0.03
+    assert len(row["digest"]) == 8 and row["landing_bw"] > row["takeoff_bw"] > 1.0
