@@ -157,6 +157,37 @@ def test_the_second_pass_skips_the_smooth_stages_only_when_asked(first_pass, mon
     assert given[1][1:] == UNSCHEDULED_STAGES
 
 
+def test_a_reading_that_schedules_contacts_already_tried_is_skipped(first_pass, monkeypatch):
+    params, settings, first = first_pass
+    base = schedule_from_guess(params, settings, initial_guess(params, settings))
+    other = dataclasses.replace(base, feet=~base.feet)
+    by_reading = {"gaps": base, "wheel loads": dataclasses.replace(base), "loads": other}
+    monkeypatch.setattr(two_pass, "schedule_from_guess", lambda p, s, g, r: by_reading[r])
+    tried, printed = [], []
+
+    def unsolved(params, settings, reference, printer=None, schedule_reading="gaps", stages=None):
+        tried.append(schedule_reading)
+        return dataclasses.replace(first, success=False, stage_log=[{"stage": "x"}])
+
+    monkeypatch.setattr(two_pass, "solve_warm", unsolved)
+    kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printed.append)
+    assert tried == ["gaps", "loads"]  # "wheel loads" reads the contacts of "gaps"
+    assert any("wheel loads give the contacts already tried" in line for line in printed)
+    assert kept.solved and kept.problem.settings.foot_clearance is None
+
+
+def test_schedules_are_the_same_only_node_for_node():
+    params, settings = build_settings("OU", {})
+    base = schedule_from_guess(params, settings, initial_guess(params, settings))
+    assert base.same_as(dataclasses.replace(base, wheels=base.wheels.copy()))
+    flipped = base.wheels.copy()
+    flipped[0, 30] = not flipped[0, 30]
+    assert not base.same_as(dataclasses.replace(base, wheels=flipped))
+    assert not base.same_as(dataclasses.replace(base, coulomb=not base.coulomb))
+    either = np.zeros_like(base.ahead) if base.either_side is None else None
+    assert not base.same_as(dataclasses.replace(base, either_side=either))
+
+
 def test_one_pass_when_the_setting_is_off(first_pass):
     params, settings, first = first_pass
     off = dataclasses.replace(settings, polish_foot_clearance=None)

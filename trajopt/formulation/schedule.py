@@ -51,6 +51,20 @@ class ContactSchedule:
     #: side; it must then clear the higher level
     either_side: np.ndarray | None = None
 
+    def same_as(self, other: ContactSchedule) -> bool:
+        """True when ``other`` schedules the same contacts, node for node (the
+        same bounds: a problem solved under one is the problem under the other)."""
+
+        def same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+            return (a is None and b is None) or (
+                a is not None and b is not None and np.array_equal(a, b)
+            )
+
+        return self.coulomb == other.coulomb and all(
+            same(getattr(self, name), getattr(other, name))
+            for name in ("wheels", "feet", "ahead", "either_side")
+        )
+
 
 def schedule_from_guess(
     p: SkaterParams, s: ProblemSettings, guess: dict[str, np.ndarray], reading: str = "gaps"

@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
+from trajopt.formulation.schedule import ContactSchedule, schedule_from_guess
 from trajopt.formulation.settings import SCHEDULE_READINGS, ProblemSettings
 from trajopt.outputs.export import solution_reference
 from trajopt.solver.result import is_optimised
@@ -31,6 +32,7 @@ from trajopt.solver.stages import (
     UNSCHEDULED_STAGES,
     Stage,
 )
+from trajopt.solver.warm_start import guess_from_reference
 
 Printer = Callable[[str], None] | None
 
@@ -47,6 +49,8 @@ def second_pass(
     then, should that not solve, with the wheels read off their loads, then
     the feet too (:func:`reading_order`: ``settings.polish_first_reading``
     first, then the rest of :data:`trajopt.formulation.settings.SCHEDULE_READINGS`).
+    A reading that schedules the same contacts as one already tried is
+    skipped: it would pose the same problem from the same start.
     The first that solves is returned (its ``problem.settings`` carry the clearance);
     when none does, ``result`` is. The returned ``stage_log`` holds every
     stage of both passes (``"pass"`` 1 or 2; the second's with its
@@ -61,7 +65,17 @@ def second_pass(
     log = [{"pass": 1, **entry} for entry in result.stage_log]
     wall, iterations = result.wall_time, result.iterations
     second = result
+    guess = guess_from_reference(first, params, polished)  # the guess solve_warm makes
+    tried: list[ContactSchedule] = []
     for reading in reading_order(settings):
+        # a reading that schedules the contacts of one already tried poses the same
+        # problem from the same start: solved again, it would fail the same way
+        schedule = schedule_from_guess(params, polished, guess, reading)
+        if any(schedule.same_as(other) for other in tried):
+            if printer:
+                printer(f"second pass: the {reading} give the contacts already tried; skipped")
+            continue
+        tried.append(schedule)
         if printer:
             printer(f"second pass: foot_clearance {clearance:g} m, contacts read off the {reading}")
         second = solve_warm(
