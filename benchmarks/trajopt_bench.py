@@ -56,7 +56,8 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
     result = solve_cold_two_pass(params, settings, seed=seed, printer=None)
     wall = time.perf_counter() - start
     ref = solution_reference(params, result.problem.settings, result)
-    evals = sum(v for k, v in result.timing.items() if k.startswith("t_wall_nlp_"))
+    # every stage of both passes, each once (result.timing holds the last pass's alone)
+    evals = sum(entry.get("function_eval_time", 0.0) for entry in result.stage_log)
     solved = bool(ref.meta["solver"]["solved"])
     if keep is not None and solved:
         ref.save(kept_path(keep, manoeuvre, seed))

@@ -291,3 +291,15 @@ def test_a_warm_first_stage_starts_ipopt_warm_even_as_the_first(monkeypatch):
         with pytest.raises(Stop):
             run.run_stage(0, stage)
     assert seen == [True, False]
+
+
+def test_each_stage_logs_its_own_function_evaluation_time():
+    # the benchmark sums these over both passes' stages (result.timing is the last pass's)
+    from trajopt.solver import solve as solve_module
+    from trajopt.solver.stages import Stage
+
+    params, settings = build_settings("SO", {})
+    guess = initial_guess(params, settings)
+    stage = Stage(**{**DEFAULT_STAGES[0].__dict__, "max_iter": 5})
+    log = solve_module.StagedSolve(params, settings, guess, guess, None, 0).run_stage(0, stage).log
+    assert 0.0 < log["function_eval_time"] < log["wall_time"]

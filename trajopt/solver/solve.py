@@ -192,6 +192,8 @@ class StagedSolve:
             "tol": stage.tol,
             "max_iter": stage.max_iter,
             "wall_time": time.perf_counter() - t0,
+            # CasADi's evaluations of the NLP's functions within the stage [s]
+            "function_eval_time": sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")),
         }
         if self.printer:
             self.printer(
