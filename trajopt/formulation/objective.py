@@ -101,6 +101,8 @@ def add_objective(
         # stage; a schedule fixes the other contacts
         if name not in ("foot_friction", "impact"):
             gain = gain * prob.parameters["unscheduled_contacts"]
+        if name == "foot_friction":  # the smooth law replaces its products
+            gain = gain * (1 - prob.parameters["smooth_friction"])
         weighted += gain * part
     parts["J_P"] = total_products
     parts["penalty"] = prob.parameters["penalty_scale"] * s.alpha * weighted

@@ -142,6 +142,9 @@ class ProblemSettings:
     #: the second pass starts with the smooth-friction stages; False: with the exact-friction
     #: stage, from the first pass's solution (complementary already), IPOPT warm-started
     polish_smooth: bool = True
+    #: the smooth-friction stages keep the tail strike's contact modes (the impact's
+    #: complementarity penalty); False: they leave them free (the defaults until 2026-12-23)
+    smooth_impact_modes: bool = False
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
     #: is lower (optimised sequences more often, tracked worse: physical_fidelity.md, Harvesting)

@@ -220,8 +220,10 @@ class CompiledNLP:
         friction) or "unscheduled". Smooth friction replaces the products of
         the foot's friction, and a schedule fixes the other contacts.
         """
+        # a smooth stage penalises only the impact's modes, where settings say so
+        keep_penalty = mode != "smooth" or self.prob.settings.smooth_impact_modes
         values = {
-            "penalty_scale": 0.0 if mode == "smooth" else penalty_scale,
+            "penalty_scale": penalty_scale if keep_penalty else 0.0,
             "friction_smoothing": max(friction_smoothing, 1e-3),
             "smooth_friction": float(mode == "smooth"),
             "unscheduled_contacts": float(mode == "unscheduled"),
