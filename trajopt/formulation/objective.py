@@ -98,7 +98,8 @@ def add_objective(
         total_products += part
         gain = s.ground_penalty_gain if name in ("wheel_ground", "step") else 1.0
         # friction and the impact's modes are complementarity in every
-        # stage; a schedule fixes the other contacts
+        # stage that penalises (a smooth stage penalises nothing, or under
+        # smooth_impact_modes the impact's alone); a schedule fixes the rest
         if name not in ("foot_friction", "impact"):
             gain = gain * prob.parameters["unscheduled_contacts"]
         if name == "foot_friction":  # the smooth law replaces its products
