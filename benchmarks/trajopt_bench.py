@@ -67,6 +67,9 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
         "solved": solved,
         "status": result.status,
         "J_P": result.objective["J_P"],
+        # the effort terms, to tell two optima of one problem apart
+        "J_F": result.objective["J_F"],
+        "J_tau": result.objective["J_tau"],
         "iterations": result.iterations,
         "wall_time": wall,
         "function_eval_time": evals,
@@ -93,14 +96,18 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
 def table(rows: list[dict], nodes: int) -> str:
     """Markdown: one row per manoeuvre, in the toolkit's order. Rows with a
     replay (``--replay``) add how many solved references pass the tracking
-    check and their median board RMS."""
+    check and their median board RMS; rows that carry ``J_F`` (since
+    2026-12-23) add the solved ones' median J_F."""
     replayed = any("tracks" in r for r in rows)
+    efforts = any("J_F" in r for r in rows)
     head = (
         f"| manoeuvre (N = {nodes}) | solved | optimised contact sequence | median wall [s] | "
         "max wall [s] | median iterations | function evals / IPOPT rest [%] |"
     )
     if replayed:
         head += " passes the tracking check | median board RMS |"
+    if efforts:
+        head += " median J_F |"
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for m in sorted({r["manoeuvre"] for r in rows}, key=MANOEUVRES.index):
         mine = [r for r in rows if r["manoeuvre"] == m]
@@ -120,6 +127,9 @@ def table(rows: list[dict], nodes: int) -> str:
             line += f" {sum(r['tracks'] for r in measured)}/{len(measured)} | " + (
                 f"{100 * rms:.1f} cm |" if rms is not None else " |"
             )
+        if efforts:
+            solved = [r["J_F"] for r in mine if r["solved"] and "J_F" in r]
+            line += f" {statistics.median(solved):.3f} |" if solved else " |"
         lines.append(line)
     return "\n".join(lines)
 

@@ -68,3 +68,18 @@ def test_replayed_rows_add_the_tracking_columns():
     assert ro[8:10] == [" 2/3 ", " 2.0 cm "]
     # without replays the table keeps its seven columns
     assert "tracking" not in bench.table([_row("RO", True, "optimised", 1.0)], 60)
+
+
+def test_rows_with_efforts_add_the_solved_ones_median_effort():
+    rows = [
+        {**_row("SO", True, "optimised", 10.0), "J_F": 0.6},
+        {**_row("SO", True, "optimised", 12.0), "J_F": 0.9},
+        {**_row("SO", True, "optimised", 14.0), "J_F": 0.8},
+        {**_row("SO", False, "optimised", 50.0), "J_F": 0.1},  # not solved: not counted
+    ]
+    lines = bench.table(rows, 60).splitlines()
+    assert lines[0].endswith("| median J_F |")
+    assert lines[1].count("---") == lines[0].count("|") - 1
+    assert lines[2].split("|")[-2] == " 0.800 "
+    # older rows without J_F keep the table as it was
+    assert "J_F" not in bench.table([_row("SO", True, "optimised", 1.0)], 60)
