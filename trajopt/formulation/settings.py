@@ -143,7 +143,8 @@ class ProblemSettings:
     #: stage, from the first pass's solution (complementary already), IPOPT warm-started
     polish_smooth: bool = True
     #: the smooth-friction stages keep the tail strike's contact modes (the impact's
-    #: complementarity penalty); False: they leave them free (the defaults until 2026-12-23)
+    #: complementarity penalty); False, the default: they leave them free (faster and
+    #: lower-effort when True, but tracked less often: docs/benchmarks.md)
     smooth_impact_modes: bool = False
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
