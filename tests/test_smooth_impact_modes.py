@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tests.helpers import evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.guess import initial_guess
@@ -35,10 +36,7 @@ def _penalty_and_products(impact_modes: bool, mode: str):
     values["impact_friction_pos"] = np.full_like(values["impact_friction_pos"], 0.1)
     at = prob.variables.pack(values)
     penalty = ca.Function("pen", [x, pars], [prob.objective_parts["penalty"]])
-    sums = {
-        name: float(ca.sum1(ca.sum2(ca.Function("f", [x], [expr])(at))))
-        for name, expr in prob.products.items()
-    }
+    sums = {name: float(evaluate_rows(prob, e, at).sum()) for name, e in prob.products.items()}
     value = float(penalty(at, full.parameters(mode, 1.0, 0.05)))
     return value, sums, s.alpha
 
