@@ -2,7 +2,8 @@
 
 Open loop applies the optimiser's efforts alone. Tracking adds a PD law on the
 rider's joint coordinates around the reference (torso, hips, leg extensions).
-Both start from the reference's first node and step node by node with the
+Both start from the reference's first node (or, to find where a replay loses
+the reference, from any later node's state) and step node by node with the
 reference's own step lengths.
 """
 
@@ -36,22 +37,35 @@ class Replay:
 
 
 def replay(
-    ref: ReferenceMotion, gains: TrackingGains | None = None, config: SimConfig | None = None
+    ref: ReferenceMotion,
+    gains: TrackingGains | None = None,
+    config: SimConfig | None = None,
+    start: int = 0,
 ) -> Replay:
-    """Replay ``ref``; ``gains=None`` is open loop (see :class:`TrackingGains` for the rates)."""
+    """Replay ``ref``; ``gains=None`` is open loop (see :class:`TrackingGains` for the rates).
+
+    ``start``: the node whose reference state (every body's position and
+    velocity) the simulator starts from. The replay's rows before it are the
+    reference's own (``tail_struck`` there is false), so a replay from a later
+    node tells what the motion from there on does in the simulator.
+    """
+    n = ref.nodes
+    if not 0 <= start < n:
+        raise ValueError(f"start must be a node of the reference (0 to {n - 1}), got {start}")
     p = SkaterParams.from_dict(ref.meta["params"])
     ground = Ground.from_settings(ref.meta.get("settings", {}))
     sim = OllieSim(p, ground, config or SimConfig())
-    sim.set_state_from_reference(ref, 0)
-    n = ref.nodes
-    q_all = np.zeros((n, 11))
-    pos = np.zeros((n, len(BODY_NAMES), 2))
-    angle = np.zeros((n, len(BODY_NAMES)))
+    sim.set_state_from_reference(ref, start)
+    order = [ref.body(name) for name in BODY_NAMES]
+    q_all = np.array(ref["q"], dtype=float)
+    pos = np.array(ref["body_pos"][:, order], dtype=float)
+    angle = np.array(ref["body_angle"][:, order], dtype=float)
     struck = np.zeros(n, bool)
-    applied = np.zeros((n, 5))
+    applied = np.array(ref["u"], dtype=float)
+    applied[start:] = 0.0  # filled step by step; the last node takes no step
     joints = list(JOINT_DOFS)
     kp, kd = gains.arrays() if gains is not None else (np.zeros(5), np.zeros(5))
-    for k in range(n):
+    for k in range(start, n):
         q, dq = sim.coordinates()
         state = sim.body_state()
         q_all[k], pos[k], angle[k] = q, state["pos"], state["angle"]

@@ -107,6 +107,20 @@ def build_parser() -> argparse.ArgumentParser:
         "reference's gaps and forces around it",
     )
     check.add_argument(
+        "--phases",
+        action="store_true",
+        help="also replay from the reference's state at the start of each phase (wheel "
+        "lift, tail strike, peak, touchdown) to show where the replay loses it",
+    )
+    check.add_argument(
+        "--from-node",
+        type=int,
+        action="append",
+        default=[],
+        metavar="N",
+        help="with --phases: also replay from node N (repeatable)",
+    )
+    check.add_argument(
         "--contact-reach",
         type=float,
         default=0.0,
@@ -319,6 +333,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         write_replay_gif,
     )
     from trajopt.outputs.event_misses import event_misses, format_event_misses
+    from trajopt.outputs.replay_phases import format_phase_rows, phase_replays
 
     gains = TrackingGains(args.hinge_kp, args.hinge_kd, args.leg_kp, args.leg_kd, args.pd_rate)
     config = SimConfig(contact_reach=args.contact_reach)
@@ -337,6 +352,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         if args.events:
             print("  events the tracking replay misses:")
             print(format_event_misses(event_misses(ref, run, EVENT_TARGET)))
+        if args.phases or args.from_node:
+            print(format_phase_rows(phase_replays(ref, gains, config, _phase_starts(ref, args))))
         if args.video is not None:
             target = args.video
             if len(args.references) > 1 or args.video.suffix == "":
@@ -352,6 +369,21 @@ def cmd_check(args: argparse.Namespace) -> int:
             f"{ONE_STEP_MAX} m/s away from the tail strike, <= {ONE_STEP_MAX} m/s at it"
         )
     return 1 if failed else 0
+
+
+def _phase_starts(ref: ReferenceMotion, args: argparse.Namespace) -> dict[str, int]:
+    """The phases' first nodes (with ``--phases``) and each ``--from-node``, checked."""
+    from trajopt.outputs.replay_phases import phase_nodes
+
+    starts = phase_nodes(ref) if args.phases else {}
+    for node in args.from_node:
+        if not 0 <= node < ref.nodes - 1:
+            raise ValueError(
+                f"--from-node must be a node with a step after it "
+                f"(0 to {ref.nodes - 2}), got {node}"
+            )
+        starts.setdefault(f"node {node}", node)
+    return dict(sorted(starts.items(), key=lambda item: item[1]))
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

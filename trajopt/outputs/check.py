@@ -155,16 +155,25 @@ class CheckRow:
         )
 
 
-def evaluate(ref: ReferenceMotion, run: Replay, mode: str) -> CheckRow:
+def evaluate(ref: ReferenceMotion, run: Replay, mode: str, start: int = 0) -> CheckRow:
+    """The check's measures of ``run`` against ``ref`` over the nodes from ``start`` on.
+
+    ``start`` > 0 is for a replay that starts there (``replay(..., start=)``):
+    the RMS errors are taken over nodes ``start`` to the end, and the contact
+    events are those of the reference and the replay after ``start``.
+    """
     board = ref.body("board")
-    err = np.linalg.norm(run.body_pos[:, 0] - ref["body_pos"][:, board], axis=1)
+    err = np.linalg.norm(run.body_pos[start:, 0] - ref["body_pos"][start:, board], axis=1)
     joints = list(JOINT_DOFS)
-    joint_rms = float(np.sqrt(np.mean((run.q[:, joints] - ref["q"][:, joints]) ** 2)))
+    joint_err = run.q[start:, joints] - ref["q"][start:, joints]
+    joint_rms = float(np.sqrt(np.mean(joint_err**2)))
     ref_touch, sim_touch = reference_touching(ref), replay_touching(run)
     worst, worst_name = 0.0, ""
     for name in ref_touch:
-        errors = event_errors(ref_touch[name], sim_touch[name])
-        for (node, kind), error in zip(contact_events(ref_touch[name]), errors):
+        ref_series, sim_series = ref_touch[name][start:], sim_touch[name][start:]
+        errors = event_errors(ref_series, sim_series)
+        for (node, kind), error in zip(contact_events(ref_series), errors):
+            node += start
             error = float("inf") if error is None else float(error)
             if error > worst:
                 worst, worst_name = error, f"{name} {kind} (node {node})"
