@@ -1,6 +1,7 @@
 """`trajopt check --phases`: replays started from a reference's later nodes."""
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,3 +81,23 @@ def test_the_cli_prints_one_row_per_phase_and_each_extra_node(so, capsys):
     assert "tracking replay from each phase" in out
     for name in [*phase_nodes(so), "node 7"]:
         assert f"\n  {name:17s}" in out
+
+
+def test_the_benchmark_table_groups_files_and_marks_met_phases(tmp_path):
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "replay_phases.py"
+    spec = importlib.util.spec_from_file_location("replay_phases_bench", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    od = str(shipped_reference_path("OD"))
+    groups = bench.parse_groups([od, "--group", "again", od])
+    assert list(groups) == ["files", "again"] and len(groups["again"]) == 1
+    out = tmp_path / "phases.md"
+    assert bench.main([od, "--out", str(out)]) == 0
+    text = out.read_text()
+    # OD holds from every phase it has and has no strike
+    assert "| files | 1 | 1/1 (" in text and "| - | - |" in text
+    assert bench.main(["--group", "empty"]) == 2
+    assert bench.main([str(tmp_path / "missing.npz"), "--out", str(tmp_path / "x.md")]) == 2
+    assert not (tmp_path / "x.md").exists()
