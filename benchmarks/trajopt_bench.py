@@ -14,8 +14,10 @@ give it its own ``--out``. ``--keep DIR`` also writes each solved reference
 there (``so_default.npz``, ``so_seed3.npz``, ...), so that the same solves can
 be replayed: ``python -m trajopt check DIR/*.npz``. ``--replay`` measures each
 solved reference as the physical-fidelity targets do
-(:func:`trajopt.outputs.check.target_measures`), and the table gains how many
-pass the tracking check and their median board RMS.
+(:func:`trajopt.outputs.check.target_measures`) and replays it from each
+phase (``trajopt.outputs.replay_phases``), and the table gains how many
+pass the tracking check, their median board RMS and how many track from
+every phase.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from ollie_env.atomic import write_text_atomic  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
+from trajopt.outputs.replay_phases import phase_replays  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 
 
@@ -90,22 +93,32 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
     }
     if replay and solved:  # after the wall time: the replay is not the solve's
         row.update(target_measures(ref))
+        row["phases"] = {
+            r.phase: {"node": r.node, "board_rms": r.row.board_rms, "meets": r.row.meets_targets}
+            for r in phase_replays(ref)
+        }
     return row
 
 
 def table(rows: list[dict], nodes: int) -> str:
     """Markdown: one row per manoeuvre, in the toolkit's order. Rows with a
     replay (``--replay``) add how many solved references pass the tracking
-    check and their median board RMS; rows that carry ``J_F`` (since
+    check and their median board RMS, and (rows with ``phases``, since
+    2026-12-23) how many track from every phase (``check --phases``: from
+    their own state at the wheel lift, the strike, the peak and the
+    touchdown as well as from node 0); rows that carry ``J_F`` (since
     2026-12-23) add the solved ones' median J_F."""
     replayed = any("tracks" in r for r in rows)
     efforts = any("J_F" in r for r in rows)
+    phased = any("phases" in r for r in rows)
     head = (
         f"| manoeuvre (N = {nodes}) | solved | optimised contact sequence | median wall [s] | "
         "max wall [s] | median iterations | function evals / IPOPT rest [%] |"
     )
     if replayed:
         head += " passes the tracking check | median board RMS |"
+    if phased:
+        head += " tracks from every phase |"
     if efforts:
         head += " median J_F |"
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
@@ -127,6 +140,10 @@ def table(rows: list[dict], nodes: int) -> str:
             line += f" {sum(r['tracks'] for r in measured)}/{len(measured)} | " + (
                 f"{100 * rms:.1f} cm |" if rms is not None else " |"
             )
+        if phased:
+            phases = [r["phases"] for r in mine if "phases" in r]
+            every = sum(all(p["meets"] for p in ph.values()) for ph in phases)
+            line += f" {every}/{len(phases)} |"
         if efforts:
             solved = [r["J_F"] for r in mine if r["solved"] and "J_F" in r]
             line += f" {statistics.median(solved):.3f} |" if solved else " |"

@@ -83,3 +83,32 @@ def test_rows_with_efforts_add_the_solved_ones_median_effort():
     assert lines[2].split("|")[-2] == " 0.800 "
     # older rows without J_F keep the table as it was
     assert "J_F" not in bench.table([_row("SO", True, "optimised", 1.0)], 60)
+
+
+def test_rows_with_phases_count_the_solves_that_track_from_every_phase():
+    def phases(*meets):
+        return {f"p{i}": {"node": i, "board_rms": 0.01, "meets": m} for i, m in enumerate(meets)}
+
+    rows = [
+        {
+            **_row("SO", True, "optimised", 10.0),
+            "tracks": True,
+            "board_rms": 0.02,
+            "phases": phases(True, True, True),
+        },
+        {
+            **_row("SO", True, "optimised", 12.0),
+            "tracks": True,
+            "board_rms": 0.02,
+            "phases": phases(True, False, True),
+        },
+        {
+            **_row("SO", True, "optimised", 12.0),
+            "tracks": False,
+            "board_rms": 0.05,
+            "phases": phases(False, True),
+        },
+    ]
+    lines = bench.table(rows, 60).splitlines()
+    assert lines[0].endswith("| median board RMS | tracks from every phase |")
+    assert lines[2].split("|")[10] == " 1/3 "
