@@ -71,7 +71,9 @@ def test_a_start_outside_the_reference_is_refused(so, capsys):
         replay(so, PHYSICS_RATE_GAINS, start=so.nodes)
     path = str(shipped_reference_path("SO"))
     assert main(["check", path, "--from-node", str(so.nodes - 1)]) == 2
-    assert "--from-node must be a node" in capsys.readouterr().err
+    out = capsys.readouterr()
+    assert "--from-node must be a node" in out.err
+    assert "tracking" not in out.out  # refused before any replay
 
 
 def test_the_cli_prints_one_row_per_phase_and_each_extra_node(so, capsys):

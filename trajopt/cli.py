@@ -342,6 +342,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     failed = False
     for path in args.references:
         ref = ReferenceMotion.load(path)
+        # checked before any replay: a bad --from-node prints nothing for this file
+        starts = _phase_starts(ref, args) if args.phases or args.from_node else {}
         rows, run = check_replays(ref, gains, config)
         print(format_rows(str(path), rows))
         failed = failed or not rows[-1].meets_targets
@@ -352,8 +354,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         if args.events:
             print("  events the tracking replay misses:")
             print(format_event_misses(event_misses(ref, run, EVENT_TARGET)))
-        if args.phases or args.from_node:
-            print(format_phase_rows(phase_replays(ref, gains, config, _phase_starts(ref, args))))
+        if starts:
+            print(format_phase_rows(phase_replays(ref, gains, config, starts)))
         if args.video is not None:
             target = args.video
             if len(args.references) > 1 or args.video.suffix == "":
