@@ -111,6 +111,10 @@ def schedule_from_guess(
         # the back foot leaves the tail just before it strikes the ground
         lo, hi = max(0, s.pop_node - BACK_FOOT_OFF[0]), min(s.nodes, s.pop_node + BACK_FOOT_OFF[1])
         feet[0, lo:hi] = False
+    if s.pop_node is not None and s.front_foot_open_at_pop:
+        # the front foot off the deck through the strike: the impact is the board's
+        n = s.front_foot_open_at_pop
+        feet[1, s.pop_node - n : s.pop_node + n] = False
     either = np.zeros_like(ahead)
     if s.has_step and not s.step_down:
         touching = np.zeros_like(ahead)

@@ -119,6 +119,12 @@ class ProblemSettings:
     #: spinning board lifts it; a schedule that keeps its gap closed there
     #: makes the wheel ring unloaded (no effect without a pop_node)
     back_wheel_open_before_pop: int = 0
+    #: nodes either side of pop_node ([pop_node - n, pop_node + n)) whose
+    #: front-foot force the scheduled stages fix at zero, under every
+    #: schedule reading (0: the foot follows the reading). The tail strike is
+    #: then the board's and tail's alone, with no foot resting on the deck
+    #: through it (no effect without a pop_node)
+    front_foot_open_at_pop: int = 0
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -258,6 +264,16 @@ class ProblemSettings:
             raise ValueError(
                 f"back_wheel_open_before_pop ({open_nodes}) must be less than pop_node "
                 f"({self.pop_node}); without a pop_node it has no effect"
+            )
+        open_front = self.front_foot_open_at_pop
+        if open_front < 0:
+            raise ValueError(f"front_foot_open_at_pop must be >= 0 nodes, got {open_front}")
+        if self.pop_node is not None and not open_front <= min(
+            self.pop_node, self.nodes - self.pop_node
+        ):
+            raise ValueError(
+                f"front_foot_open_at_pop ({open_front}) must leave the window [pop_node - n, "
+                f"pop_node + n) inside the {self.nodes} nodes (pop_node {self.pop_node})"
             )
         for name in ("pop_node", "peak_node"):
             node = getattr(self, name)
