@@ -229,6 +229,11 @@ def target_measures(ref: ReferenceMotion, config: SimConfig | None = None) -> di
     }
 
 
+def event_cell(worst_event: float) -> str:
+    """A row's worst contact-event error as printed: nodes, or "missing"."""
+    return "missing" if np.isinf(worst_event) else f"{worst_event:.0f}"
+
+
 def format_rows(name: str, rows: list[CheckRow]) -> str:
     lines = [
         f"{name}",
@@ -236,7 +241,7 @@ def format_rows(name: str, rows: list[CheckRow]) -> str:
         f"{'joint RMS':>10s} {'events':>7s} {'height':>7s}  ollie  worst event",
     ]
     for r in rows:
-        events = "missing" if np.isinf(r.worst_event) else f"{r.worst_event:.0f}"
+        events = event_cell(r.worst_event)
         lines.append(
             f"  {r.mode:10s} {r.board_rms:9.3f}m {r.board_max:9.3f}m {r.joint_rms:10.3f} "
             f"{events:>7s} {r.peak_height_ratio:6.0%}  "

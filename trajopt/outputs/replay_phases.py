@@ -34,7 +34,7 @@ from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceMotion
 from ollie_env.replay import TrackingGains, contact_events, reference_touching, replay
 from ollie_env.sim import SimConfig
-from trajopt.outputs.check import CheckRow, evaluate
+from trajopt.outputs.check import CheckRow, evaluate, event_cell
 
 #: nodes before the touchdown that the last phase starts
 TOUCHDOWN_LEAD = 2
@@ -104,7 +104,7 @@ def format_phase_rows(rows: list[PhaseRow]) -> str:
     ]
     for r in rows:
         c = r.row
-        events = "missing" if np.isinf(c.worst_event) else f"{c.worst_event:.0f}"
+        events = event_cell(c.worst_event)
         lines.append(
             f"  {r.phase:17s} {r.node:4d} {c.board_rms:9.3f}m {c.board_max:9.3f}m "
             f"{events:>7s}  {'yes' if c.success else 'no ':5s}  "
