@@ -12,7 +12,16 @@ import pymunk
 from .model import BODY_NAMES, SkaterParams
 
 WHEEL_RADIUS = 0.01  # m, small collision circles whose bottoms are the contact points
-FOOT_RADIUS = 0.01  # m
+#: the feet are points, the model's foot points: a sticking foot then pins the
+#: foot point to the deck, as the optimiser's does. A foot circle of radius r
+#: would roll on the deck instead, its foot point sliding at r times the
+#: leg's spin relative to the board (docs/physical_fidelity.md, "The feet
+#: as points")
+FOOT_RADIUS = 0.0  # m
+#: half the grip tape's collision thickness [m]: its top surface is the deck
+#: line, and a foot point falling onto the deck at up to this much per
+#: physics step is still caught (the depth the 1 cm foot circles gave)
+GRIP_RADIUS = 0.015
 DECK_RADIUS = 0.005  # m, half the deck's collision thickness
 COLLISION_SLOP = 1e-4  # m, overlap pymunk leaves uncorrected
 #: stiffness of the springs that carry the efforts [N m/rad, N/m]: so soft that
@@ -64,12 +73,12 @@ class SimBuilder:
             end.filter = pymunk.ShapeFilter(categories=_BOARD, mask=_GROUND)
             end.collision_type = _DECK_TYPE
             self.deck_ends.append(end)
-        # the feet stand on the grip tape: a segment FOOT_RADIUS + DECK_RADIUS
-        # below the deck line, so that a foot circle centred on the foot point
-        # rests on it exactly when the foot point is on the deck line, and the
-        # contact point lies on the foot point's deck normal (the model's)
-        sink = -(FOOT_RADIUS + DECK_RADIUS)
-        grip = pymunk.Segment(board, (-half, sink), (half, sink), DECK_RADIUS)
+        # the feet stand on the grip tape: a segment GRIP_RADIUS + FOOT_RADIUS
+        # below the deck line, so that a foot centred on the foot point rests
+        # on it exactly when the foot point is on the deck line, and the
+        # contact point is the foot point (the model's)
+        sink = -(GRIP_RADIUS + FOOT_RADIUS)
+        grip = pymunk.Segment(board, (-half, sink), (half, sink), GRIP_RADIUS)
         # pymunk multiplies the two shapes' values: the feet see mu, inelastic
         grip.elasticity, grip.friction = 0.0, 1.0
         grip.filter = pymunk.ShapeFilter(categories=_GRIP, mask=_FOOT)

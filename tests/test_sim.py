@@ -160,6 +160,40 @@ def test_foot_on_deck_sticks_below_mu_n_and_slides_above(push_ratio, slides):
         assert abs(speed) < 0.02
 
 
+def test_a_sticking_foot_pins_its_foot_point_while_the_leg_turns():
+    """The model's sticking foot holds its foot point on the deck; so must the simulator's.
+
+    Over OD's sticking phases the back lower leg turns 3-5 rad/s relative to
+    the deck. A foot that were a circle of radius r would roll, its foot point
+    sliding at r times that spin; a point foot does not slide at all.
+    """
+    from ollie_env.ground import Ground
+
+    od = ReferenceMotion.load(shipped_reference_path("OD"))
+    sim = OllieSim(
+        SkaterParams.from_dict(od.meta["params"]), Ground.from_settings(od.meta["settings"])
+    )
+    foot_c = list(od["contact_names"]).index("back_foot")
+    board_i, leg_i = od.body("board"), od.body("back_lower_leg")
+    checked = 0
+    for k in range(od.nodes - 1):
+        slip = np.abs(od["contact_slip"][k : k + 2, foot_c]).max()
+        load = np.linalg.norm(od["contact_force"][k : k + 2, foot_c], axis=1).min()
+        spin = od["body_omega"][k, leg_i] - od["body_omega"][k, board_i]
+        if slip > 1e-6 or load < 100.0 or abs(spin) < 3.0:
+            continue
+        sim.restart()
+        sim.set_state_from_reference(od, k)
+        sim.step(od["u"][k], float(od["t"][k + 1] - od["t"][k]))
+        board, foot = sim.bodies["board"], sim.feet[0]
+        point = foot.body.local_to_world(foot.offset)
+        rel = foot.body.velocity_at_world_point(point) - board.velocity_at_world_point(point)
+        # a 1 cm foot circle slides its foot point 0.02-0.05 m/s here
+        assert abs(rel.dot(board.rotation_vector)) < 2e-3, k
+        checked += 1
+    assert checked >= 10  # the reference has such nodes (15 today)
+
+
 def test_physics_rate_pd_tracks_tighter_than_control_rate(so):
     """Stiff gains are stable at the physics rate and track the reference better."""
     from ollie_env.control import PHYSICS_RATE_GAINS, TrackingGains
