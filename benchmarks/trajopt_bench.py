@@ -17,7 +17,9 @@ solved reference as the physical-fidelity targets do
 (:func:`trajopt.outputs.check.target_measures`) and replays it from each
 phase (``trajopt.outputs.replay_phases``), and the table gains how many
 pass the tracking check, their median board RMS and how many track from
-every phase.
+every phase. ``--rereplay`` measures a finished run's kept references again
+(``--out`` and ``--keep`` as the run's), without solving: the replay columns
+on the simulator of now, after a change to it.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
+from ollie_env.reference import ReferenceMotion  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
@@ -50,6 +53,33 @@ from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 def kept_path(folder: Path, manoeuvre: str, seed: int | None) -> Path:
     """Where ``--keep`` writes the reference of one (manoeuvre, seed)."""
     return folder / f"{manoeuvre.lower()}_{'default' if seed is None else f'seed{seed}'}.npz"
+
+
+def replay_measures(ref) -> dict:
+    """The ``--replay`` columns of one solved reference: the targets' measures
+    and the tracking replay from each phase."""
+    return {
+        **target_measures(ref),
+        "phases": {
+            r.phase: {"node": r.node, "board_rms": r.row.board_rms, "meets": r.row.meets_targets}
+            for r in phase_replays(ref)
+        },
+    }
+
+
+def rereplay(rows: list[dict], keep: Path) -> list[dict]:
+    """``rows`` with their replay columns measured again from the references
+    kept in ``keep``; every solved row's file must be there."""
+    paths = {id(r): kept_path(keep, r["manoeuvre"], r["seed"]) for r in rows if r["solved"]}
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"kept references missing: {', '.join(missing)}")
+    out = []
+    for row in rows:
+        if row["solved"]:
+            row = {**row, **replay_measures(ReferenceMotion.load(paths[id(row)]))}
+        out.append(row)
+    return out
 
 
 def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool]) -> dict:
@@ -92,11 +122,7 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
         ],
     }
     if replay and solved:  # after the wall time: the replay is not the solve's
-        row.update(target_measures(ref))
-        row["phases"] = {
-            r.phase: {"node": r.node, "board_rms": r.row.board_rms, "meets": r.row.meets_targets}
-            for r in phase_replays(ref)
-        }
+        row.update(replay_measures(ref))
     return row
 
 
@@ -165,7 +191,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--replay", action="store_true", help="also replay each solved reference in the simulator"
     )
+    parser.add_argument(
+        "--rereplay",
+        action="store_true",
+        help="measure the run in --out again from its --keep folder, without solving",
+    )
     args = parser.parse_args(argv)
+    if args.rereplay:
+        return rereplay_main(args.out, args.keep, args.nodes)
     try:  # a bad setting fails now, not in a worker
         overrides = parse_overrides(args.set)
         for m in args.manoeuvres:
@@ -195,6 +228,22 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows, args.nodes)
     print(text)
     write_text_atomic(args.out / "trajopt_bench.md", text + "\n")
+    return 0
+
+
+def rereplay_main(out: Path, keep: Path | None, nodes: int) -> int:
+    """``--rereplay``: the run's JSON and table rewritten with new replays."""
+    results = out / "trajopt_bench.json"
+    if keep is None or not results.is_file():
+        raise SystemExit(f"error: --rereplay needs --keep and a finished run in --out ({results})")
+    try:
+        rows = rereplay(json.loads(results.read_text()), keep)
+    except FileNotFoundError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    write_text_atomic(results, json.dumps(rows, indent=1))
+    text = table(rows, nodes)
+    print(text)
+    write_text_atomic(out / "trajopt_bench.md", text + "\n")
     return 0
 
 

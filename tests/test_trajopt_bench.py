@@ -112,3 +112,36 @@ def test_rows_with_phases_count_the_solves_that_track_from_every_phase():
     lines = bench.table(rows, 60).splitlines()
     assert lines[0].endswith("| median board RMS | tracks from every phase |")
     assert lines[2].split("|")[10] == " 1/3 "
+
+
+def test_rereplay_measures_a_finished_run_again_from_its_kept_references(tmp_path, capsys):
+    import json
+    import shutil
+
+    import pytest
+
+    from ollie_env.reference import shipped_reference_path
+
+    keep, out = tmp_path / "keep", tmp_path / "out"
+    keep.mkdir()
+    out.mkdir()
+    shutil.copy(shipped_reference_path("OD"), bench.kept_path(keep, "OD", None))
+    # a row as a run on another simulator left it: its replay columns are stale
+    stale = {**_row("OD", True, "optimised", 10.0), "seed": None, "tracks": False}
+    stale["board_rms"] = 0.5
+    failed = {**_row("OD", False, "optimised", 30.0), "seed": 1}  # no file: not replayed
+    (out / "trajopt_bench.json").write_text(json.dumps([stale, failed]))
+    assert bench.main(["--rereplay", "--out", str(out), "--keep", str(keep)]) == 0
+    rows = json.loads((out / "trajopt_bench.json").read_text())
+    assert rows[0]["tracks"] is True and rows[0]["board_rms"] < 0.03  # the shipped OD tracks
+    assert rows[0]["wall_time"] == 10.0  # the solve's own columns are kept
+    assert set(rows[0]["phases"]) >= {"start", "peak"}
+    assert "tracks" not in rows[1]
+    assert "| OD | 1/2 |" in (out / "trajopt_bench.md").read_text()
+    capsys.readouterr()
+    # a solved row whose reference was not kept: a clear error, nothing rewritten
+    (out / "trajopt_bench.json").write_text(json.dumps([stale, {**stale, "seed": 2}]))
+    before = (out / "trajopt_bench.json").read_text()
+    with pytest.raises(SystemExit, match="od_seed2.npz"):
+        bench.main(["--rereplay", "--out", str(out), "--keep", str(keep)])
+    assert (out / "trajopt_bench.json").read_text() == before
