@@ -9,11 +9,10 @@ keeping the two links parallel. Contacts carry the optimiser's meaning:
 - tail and nose (the deck's ends, small circles resting on the end points;
   the rest of the deck does not meet the ground, as in the model): elastic
   (the model's restitution) and frictionless against the ground;
-- feet: frictional (the model's mu) and inelastic against the deck (points:
-  zero-radius circles at the foot points, on a grip segment whose top
-  surface is the deck line, so that they touch at the model's contact point
-  and a sticking foot pins that point, as the model's does), free to leave
-  it and land anywhere on it;
+- feet: frictional (the model's mu) and inelastic against the deck (points
+  on a grip segment whose top surface is the deck line: they touch at the
+  model's contact point, and a sticking foot pins it as the model's does),
+  free to leave it and land anywhere on it;
 - the step of OD/OU: real geometry (two levels and a vertical face).
 
 The world frame is the model's: x forward, y up. Efforts are in SI units and
