@@ -84,6 +84,42 @@ def test_sigint_stops_a_solve_soon_and_leaves_the_old_output(tmp_path, wait_for)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["so.npz"]  # no temporary file
 
 
+#: run ``python -m trajopt solve SO`` with a SIGINT sent from inside numpy's import of
+#: its C extension (where it asks for ``datetime``), the moment a Ctrl-C right after
+#: the command starts can land
+_SIGINT_IN_NUMPY_IMPORT = """
+import builtins, os, runpy, signal, sys
+real = builtins.__import__
+def hook(name, *args, **kwargs):
+    if name == "datetime" and "numpy" in sys.modules and "datetime" not in sys.modules:
+        builtins.__import__ = real
+        print("SIGINT sent", file=sys.stderr, flush=True)
+        os.kill(os.getpid(), signal.SIGINT)
+    return real(name, *args, **kwargs)
+builtins.__import__ = hook
+sys.argv = ["trajopt", "solve", "SO", "--out", sys.argv[1]]
+runpy.run_module("trajopt", run_name="__main__", alter_sys=True)
+"""
+
+
+def test_sigint_while_numpy_imports_exits_130_not_with_an_import_error(tmp_path):
+    out = tmp_path / "so.npz"
+    out.write_bytes(OLD_OUTPUT)
+    proc = subprocess.run(
+        [sys.executable, "-c", _SIGINT_IN_NUMPY_IMPORT, str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=_default_sigint,
+    )
+    assert "SIGINT sent" in proc.stderr  # the signal did arrive during numpy's import
+    assert proc.returncode == 130, proc.stderr
+    assert "ImportError" not in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().endswith("interrupted")
+    assert out.read_bytes() == OLD_OUTPUT
+
+
 def test_sigterm_stops_a_solve_with_143(tmp_path):
     code, elapsed, output, out = interrupt_solve(tmp_path, "stage 1 (scheduled", signal.SIGTERM)
     assert code == 143, output
