@@ -55,7 +55,7 @@ def kept_path(folder: Path, manoeuvre: str, seed: int | None) -> Path:
     return folder / f"{manoeuvre.lower()}_{'default' if seed is None else f'seed{seed}'}.npz"
 
 
-def replay_measures(ref) -> dict:
+def replay_measures(ref: ReferenceMotion) -> dict:
     """The ``--replay`` columns of one solved reference: the targets' measures
     and the tracking replay from each phase."""
     return {
