@@ -70,16 +70,16 @@ def replay_measures(ref: ReferenceMotion) -> dict:
 def rereplay(rows: list[dict], keep: Path) -> list[dict]:
     """``rows`` with their replay columns measured again from the references
     kept in ``keep``; every solved row's file must be there."""
-    paths = {id(r): kept_path(keep, r["manoeuvre"], r["seed"]) for r in rows if r["solved"]}
-    missing = [str(p) for p in paths.values() if not p.is_file()]
+
+    def path(row: dict) -> Path:
+        return kept_path(keep, row["manoeuvre"], row["seed"])
+
+    missing = [str(path(r)) for r in rows if r["solved"] and not path(r).is_file()]
     if missing:
         raise FileNotFoundError(f"kept references missing: {', '.join(missing)}")
-    out = []
-    for row in rows:
-        if row["solved"]:
-            row = {**row, **replay_measures(ReferenceMotion.load(paths[id(row)]))}
-        out.append(row)
-    return out
+    return [
+        {**r, **replay_measures(ReferenceMotion.load(path(r)))} if r["solved"] else r for r in rows
+    ]
 
 
 def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool]) -> dict:
