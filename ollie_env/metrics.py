@@ -115,6 +115,24 @@ LOAD_TOL_BW = 0.01
 RESTING_CONTACTS = ("back_wheel", "front_wheel", "back_foot", "front_foot")
 
 
+def contact_loads(ref: ReferenceMotion) -> np.ndarray:
+    """(N, C) each contact's normal force [N] in the frame where the file's
+    force acts: the wheels' vertical, and for a foot the deck's normal at the
+    node, or, where the file's equations hold at each step's midpoint
+    (``meta.settings.eom_point``), at the mean of the step's two deck angles,
+    into which its foot forces are rotated (docs/reference_format.md)."""
+    from . import kinematics as kin
+
+    normals = ref["contact_normal"].copy()
+    if ref.meta.get("settings", {}).get("eom_point", "start") == "midpoint":
+        angle = ref["q"][:, 2].copy()
+        angle[:-1] = 0.5 * (angle[:-1] + angle[1:])
+        _, deck_normal = kin.deck_axes_numeric(angle)
+        feet = [i for i, s in enumerate(ref["contact_surface"]) if str(s) == "deck"]
+        normals[:, feet] = deck_normal[:, None, :]
+    return np.einsum("ncj,ncj->nc", ref["contact_force"], normals)
+
+
 def _wheels_and_feet(ref: ReferenceMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per node, each of :data:`RESTING_CONTACTS`' normal speed off its surface
     [m/s] (world vertical for a wheel, the deck normal for a foot), its gap [m]
@@ -129,8 +147,7 @@ def _wheels_and_feet(ref: ReferenceMotion) -> tuple[np.ndarray, np.ndarray, np.n
     )
     idx = [ref.contact(name) for name in RESTING_CONTACTS]
     gap = ref["contact_gap"][:, idx]
-    force, normal = ref["contact_force"][:, idx], ref["contact_normal"][:, idx]
-    load = np.einsum("nkj,nkj->nk", force, normal) / rider_body_weight(ref)
+    load = contact_loads(ref)[:, idx] / rider_body_weight(ref)
     return normal_speed, gap, load
 
 

@@ -3,6 +3,8 @@ the rows of one named constraint group of a transcribed problem."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
@@ -10,6 +12,16 @@ from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 from trajopt.outputs.export import reference_from_values
 from trajopt.solver.guess import initial_guess
+
+#: the SO shipped until the midpoint defaults (2026-12-23), solved with the
+#: start-point rule: its front foot rests on the deck at the tail strike
+PREVIOUS_SO = (
+    Path(__file__).resolve().parents[1]
+    / "training"
+    / "references"
+    / "shipped_until_2026-12-23"
+    / "so.npz"
+)
 
 
 def sketch_reference(manoeuvre: str = "SO"):

@@ -11,6 +11,7 @@ import pytest
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from tests.helpers import PREVIOUS_SO
 from trajopt.formulation.dynamics import eom_functions, eom_state, forward_dynamics
 from trajopt.formulation.problem import eom_row_scale
 from trajopt.formulation.settings import ProblemSettings
@@ -92,6 +93,18 @@ def test_midpoint_rejects_the_papers_impact():
         ProblemSettings(manoeuvre="SO", eom_point="end")
 
 
+def test_the_papers_impact_chosen_alone_solves_at_the_start_of_each_step():
+    """The midpoint rule is the default; ``--impact paper`` alone switches to the
+    rule its map needs, and asking for both is still an error."""
+    from trajopt.formulation.settings import build_settings
+
+    assert build_settings("SO")[1].eom_point == "midpoint"
+    assert build_settings("SO", {"impact": "paper"})[1].eom_point == "start"
+    assert build_settings("SO", {"impact": "board"})[1].eom_point == "midpoint"
+    with pytest.raises(ValueError, match="eom_point=midpoint"):
+        build_settings("SO", {"impact": "paper", "eom_point": "midpoint"})
+
+
 def test_audit_reads_the_eom_point_from_the_file():
     """A reference solved at one point fails the other point's equations."""
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
@@ -117,9 +130,28 @@ def test_a_midpoint_reference_audits_at_its_own_point():
 
 
 def test_the_midpoint_rule_removes_the_integrators_part_of_the_defect():
-    """The shipped SO's step is far from the continuous motion under its own
-    forces; the midpoint SO's is not (both solved from the default guess)."""
-    start = integration_defects(ReferenceMotion.load(shipped_reference_path("SO")))
-    mid = integration_defects(ReferenceMotion.load(MIDPOINT_REFERENCES / "so.npz"))
+    """The start-point SO's step is far from the continuous motion under its
+    own forces; the midpoint SOs' are not (all solved from the default guess:
+    the previous shipped SO, the midpoint one of 2026-12-18 and today's)."""
+    start = integration_defects(ReferenceMotion.load(PREVIOUS_SO))
     assert np.percentile(start, 90) > 0.2
-    assert np.percentile(mid, 90) < 0.05 and mid.max() < 0.2
+    for path in (MIDPOINT_REFERENCES / "so.npz", shipped_reference_path("SO")):
+        mid = integration_defects(ReferenceMotion.load(path))
+        assert np.percentile(mid, 90) < 0.05 and mid.max() < 0.2, path
+
+
+def test_a_midpoint_files_foot_loads_are_read_in_the_frame_where_they_act():
+    """Its foot forces are rotated by the deck's angle at each step's midpoint:
+    read there, the shipped RO's front foot carries exactly the 30 N touch load
+    through its flight; read on the node's deck normal, 1-2 N less."""
+    from ollie_env.metrics import contact_loads
+
+    ref = ReferenceMotion.load(shipped_reference_path("RO"))
+    assert ref.meta["settings"]["eom_point"] == "midpoint"
+    front = ref.contact("front_foot")
+    loads = contact_loads(ref)[28:32, front]
+    on_node_normal = np.einsum(
+        "nj,nj->n", ref["contact_force"][28:32, front], ref["contact_normal"][28:32, front]
+    )
+    assert loads == pytest.approx(30.0, abs=1e-3)
+    assert np.all(on_node_normal < 29.5)

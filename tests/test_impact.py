@@ -8,6 +8,7 @@ from ollie_env.ground import Ground
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import OllieSim, SimConfig
+from tests.helpers import PREVIOUS_SO
 from trajopt.formulation import contacts
 from trajopt.formulation.dynamics import eom_functions
 from trajopt.formulation.impact import FOOT_ROWS, TAIL_ROW, contact_rows, model_impact, solve_impact
@@ -91,8 +92,9 @@ def test_a_mass_lifted_clear_leaves_the_bar_alone_board_only_result():
 
 
 def strike_state():
-    """The shipped SO reference at its strike: (params, q, dq before)."""
-    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    """An SO reference whose front foot rests on the deck at its strike (the
+    shipped one's is lifted off there): (params, q, dq before)."""
+    ref = ReferenceMotion.load(PREVIOUS_SO)
     p = SkaterParams.from_dict(ref.meta["params"])
     k = int(ref["impact_nodes"][0])
     return p, ref["q"][k], ref["dq"][k]
@@ -107,7 +109,7 @@ def test_a_foot_closed_at_the_strike_is_never_driven_into_the_deck(seed):
     dq[3:] += rng.normal(0.0, 1.0, size=dq.size - 3)
     height, jn, _ = (np.asarray(v) for v in contact_rows(p)(q))
     closed_feet = [i for i in FOOT_ROWS if abs(height.ravel()[i]) < 1e-4]
-    assert closed_feet, "the shipped SO strike has a foot on the deck"
+    assert closed_feet, "the previous SO strike has a foot on the deck"
     sol = model_impact(p, q, dq)
     vn = jn @ sol.dq_after
     for i in closed_feet:

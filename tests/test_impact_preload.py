@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from ollie_env.reference import ReferenceMotion
+from tests.helpers import PREVIOUS_SO
 from trajopt.formulation.impact import FOOT_ROWS
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import ProblemSettings, build_settings
@@ -63,10 +64,11 @@ def test_bad_preload_is_a_clear_error():
 
 
 def test_the_audit_flags_a_foot_impulse_without_the_preload():
-    """SO's reference strikes with the front foot on the deck, pressing it the
-    step before (tens of newtons): a foot impulse there passes a preload below
-    that load and fails one above it, by the share of the preload missing."""
-    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    """The previous SO reference strikes with the front foot on the deck,
+    pressing it the step before (tens of newtons): a foot impulse there passes
+    a preload below that load and fails one above it, by the share of the
+    preload missing."""
+    ref = ReferenceMotion.load(PREVIOUS_SO)
     k = int(ref["impact_nodes"][0])
     names = [str(n) for n in ref["contact_names"]]
     front = names.index("front_foot")

@@ -35,3 +35,20 @@ def test_shipped_policy_reproduces_its_evaluation_episodes(name):
         assert record.length == episode["length"]
         assert record.success == episode["success"]
         assert record.episode_return == pytest.approx(episode["episode_return"], rel=1e-6)
+
+
+def test_a_policy_pinned_to_an_older_reference_reads_it_from_any_folder(tmp_path, monkeypatch):
+    """``env.reference`` in a shipped policy's config is relative to the project
+    root: evaluated from another folder, the policy still gets that file, and
+    it is not the shipped reference of today."""
+    import numpy as np
+
+    from ollie_env.reference import ReferenceMotion, shipped_reference_path
+    from training.artifacts import run_config_for
+
+    monkeypatch.chdir(tmp_path)
+    config = run_config_for(POLICIES / "so_noff" / "model.zip")
+    pinned = Path(config["env"]["reference"])
+    assert pinned.is_absolute() and pinned.is_file()
+    today = ReferenceMotion.load(shipped_reference_path("SO"))
+    assert not np.array_equal(ReferenceMotion.load(pinned)["q"], today["q"])

@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from ollie_env.metrics import contact_loads
 from trajopt.formulation.schedule import SOLUTION_LOADS, schedule_from_guess
 from trajopt.formulation.settings import build_settings
 from trajopt.outputs import two_pass
@@ -51,7 +52,11 @@ def test_feet_read_off_their_loads_must_reach_the_touch_load_under_clearance():
     schedule = schedule_from_guess(params, settings, guess, "loads")
     assert schedule.feet[1, 7] and schedule.feet.sum() == 1  # 10 N < the 30 N touch load
     plain = dataclasses.replace(settings, foot_clearance=None)
-    assert schedule_from_guess(params, plain, guess, "loads").feet.all()  # 10 N >= 1 N
+    closed = schedule_from_guess(params, plain, guess, "loads").feet  # 10 N >= 1 N
+    opened = slice(settings.pop_node - 2, settings.pop_node + 2)  # front_foot_open_at_pop
+    assert settings.front_foot_open_at_pop == 2 and not closed[1, opened].any()
+    closed[1, opened] = True
+    assert closed.all()
 
 
 def test_a_load_reading_needs_a_solution_and_a_known_name():
@@ -88,7 +93,7 @@ def test_the_second_pass_keeps_every_foot_pressing_or_clear(first_pass):
 def _press_or_clear(ref, settings) -> np.ndarray:
     """(N-1, 2): each foot carries the touch load over a step or ends it clear."""
     feet = [ref.contact("back_foot"), ref.contact("front_foot")]
-    load = np.einsum("nci,nci->nc", ref["contact_force"][:, feet], ref["contact_normal"][:, feet])
+    load = contact_loads(ref)[:, feet]
     gap_next = ref["contact_gap"][1:, feet]
     return (load[:-1] >= settings.foot_touch_load - 0.5) | (
         gap_next >= settings.foot_clearance - 1e-5

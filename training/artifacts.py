@@ -47,13 +47,28 @@ def normaliser_path_for(model_path: Path) -> Path:
     return model_path.with_name(FINAL_NORMALISER)
 
 
+#: the checkout a relative ``env.reference`` of a shipped policy is written against
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
 def run_config_for(model_path: Path) -> dict[str, Any]:
-    """The run configuration stored beside a model (or one folder up, for checkpoints)."""
+    """The run configuration stored beside a model (or one folder up, for checkpoints).
+
+    A relative ``env.reference`` that does not exist from the current folder is
+    read from the project's root, where the shipped policies' references lie,
+    so that a policy evaluates the same from any folder.
+    """
     model_path = Path(model_path)
     for folder in (model_path.parent, model_path.parent.parent):
         path = folder / CONFIG_FILE
         if path.is_file():
-            return yaml.safe_load(path.read_text())
+            config = yaml.safe_load(path.read_text())
+            env = config.get("env") or {}
+            reference = env.get("reference")
+            if isinstance(reference, str) and not Path(reference).is_absolute():
+                if not Path(reference).exists() and (PROJECT_ROOT / reference).exists():
+                    config["env"] = {**env, "reference": str(PROJECT_ROOT / reference)}
+            return config
     raise FileNotFoundError(f"no {CONFIG_FILE} beside {model_path} or in its parent folder")
 
 

@@ -80,8 +80,9 @@ class ProblemSettings:
     #: where a node's equations of motion hold over its step: at its "start"
     #: (the node's own configuration and velocity, first order) or at its
     #: "midpoint" (the means of the step's two ends: with the trapezoidal
-    #: positions, the implicit midpoint rule, second order; docs/physical_fidelity.md)
-    eom_point: str = "start"
+    #: positions, the implicit midpoint rule, second order, the default;
+    #: docs/physical_fidelity.md). The paper's impact map needs "start"
+    eom_point: str = "midpoint"
     #: keep each step's whole path of the legs' extensions inside their hard
     #: stops, not only its ends (trapezoidal rule: a Bernstein bound on the
     #: step's parabola; trajopt.formulation.limits.add_stop_path)
@@ -90,7 +91,7 @@ class ProblemSettings:
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates of change squared over time [per
     #: BW^2/s]: a cost on pumping the legs fast
-    effort_rate_weight: float = 1e-5
+    effort_rate_weight: float = 1e-4
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
     #: leaves the feet's load on the deck free
     wheel_force_weight: float = 0.0
@@ -124,7 +125,7 @@ class ProblemSettings:
     #: schedule reading (0: the foot follows the reading). The tail strike is
     #: then the board's and tail's alone, with no foot resting on the deck
     #: through it (no effect without a pop_node)
-    front_foot_open_at_pop: int = 0
+    front_foot_open_at_pop: int = 2
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -329,13 +330,25 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     # rolling solves track more often so (docs/physical_fidelity.md, "The
     # back wheel's graze")
     "SO": {"back_wheel_open_before_pop": 2},
-    "RO": {"initial_speed_max": 5.0, "final_back_wheel_x_min": 2.0, "ground_penalty_gain": 10.0},
+    # RO's rolling solves track more often with the lighter cost on the
+    # efforts' rates (docs/physical_fidelity.md, "The efforts' rates")
+    "RO": {
+        "initial_speed_max": 5.0,
+        "final_back_wheel_x_min": 2.0,
+        "ground_penalty_gain": 10.0,
+        "effort_rate_weight": 1e-5,
+    },
     "OD": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
         "ground_penalty_gain": 10.0,
         "step_height": 0.36,
         "step_down": True,
+        # OD meets every replay target with the first-order rule over seeds,
+        # and solves its default guess about six times faster so
+        # (docs/physical_fidelity.md, "The efforts' rates")
+        "eom_point": "start",
+        "effort_rate_weight": 1e-5,
         "pop_node": None,
         "peak_node": None,
         "min_wheel_height": None,
@@ -413,6 +426,9 @@ def build_settings(
     model_kw: dict[str, Any] = {}
     problem_kw: dict[str, Any] = dict(MANOEUVRE_DEFAULTS[manoeuvre])
     problem_kw["manoeuvre"] = manoeuvre
+    if str(overrides.get("impact", "")).strip() == "paper":
+        # the paper's map acts after the step, so its steps hold at their start
+        problem_kw["eom_point"] = "start"
     rider_mass = None
     for key, value in overrides.items():
         if key == "rider_mass":

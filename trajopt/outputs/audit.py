@@ -225,13 +225,8 @@ def _impact_errors(p: SkaterParams, ref: ReferenceMotion, i: int, k: int, kind: 
     preload = ref.meta.get("settings", {}).get("impact_foot_preload")
     if preload is not None and k > 0:
         # a foot's impulse needs the preload over the step into the strike [N s]
-        load = np.array(
-            [
-                ref["contact_force"][k - 1, names.index(c)]
-                @ ref["contact_normal"][k - 1, names.index(c)]
-                for c in IMPACT_CONTACTS[3:]
-            ]
-        )
+        loads = metrics.contact_loads(ref)[k - 1]
+        load = np.array([loads[names.index(c)] for c in IMPACT_CONTACTS[3:]])
         shortfall = np.maximum(preload - load, 0.0) / preload
         errors["impact_preload"] = float(np.max(np.abs(normal[3:]) * shortfall))
     return errors

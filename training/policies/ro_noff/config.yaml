@@ -1,4 +1,5 @@
 env:
+  reference: training/references/shipped_until_2026-12-23/ro.npz
   action_mode: pd
   feedforward: false
   reference_state_init: true
