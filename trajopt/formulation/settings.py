@@ -426,9 +426,6 @@ def build_settings(
     model_kw: dict[str, Any] = {}
     problem_kw: dict[str, Any] = dict(MANOEUVRE_DEFAULTS[manoeuvre])
     problem_kw["manoeuvre"] = manoeuvre
-    if str(overrides.get("impact", "")).strip() == "paper":
-        # the paper's map acts after the step, so its steps hold at their start
-        problem_kw["eom_point"] = "start"
     rider_mass = None
     for key, value in overrides.items():
         if key == "rider_mass":
@@ -440,6 +437,9 @@ def build_settings(
         else:
             known = sorted(set(model_types) | set(problem_types) | {"rider_mass"})
             raise KeyError(f"unknown setting {key!r}; known settings: {', '.join(known)}")
+    if problem_kw.get("impact") == "paper" and "eom_point" not in overrides:
+        # the paper's map acts after the step, so its steps hold at their start
+        problem_kw["eom_point"] = "start"
     try:
         params = SkaterParams(**model_kw)
         if rider_mass is not None:
