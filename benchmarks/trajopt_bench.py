@@ -9,6 +9,11 @@ the raw rows as JSON.
 
     python benchmarks/trajopt_bench.py --seeds 20 --jobs 2 --out benchmarks/results
 
+``--first-seed S --no-default-guess`` extends an earlier run with seeds S to
+S+K-1 (K = ``--seeds``) in a new ``--out``.
+
+``--merge DIR DIR ... --out OUT`` writes one table of finished runs.
+
 ``--set KEY=VALUE`` (repeatable) benchmarks a setting instead of the defaults;
 give it its own ``--out``. ``--keep DIR`` also writes each solved reference
 there (``so_default.npz``, ``so_seed3.npz``, ...), so that the same solves can
@@ -44,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from ollie_env.reference import ReferenceMotion  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
-from trajopt.outputs.check import target_measures  # noqa: E402
+from trajopt.outputs.check import ONE_STEP_MAX, ONE_STEP_P90, target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
 from trajopt.outputs.replay_phases import phase_replays  # noqa: E402
 from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
@@ -53,6 +58,36 @@ from trajopt.outputs.two_pass import solve_cold_two_pass  # noqa: E402
 def kept_path(folder: Path, manoeuvre: str, seed: int | None) -> Path:
     """Where ``--keep`` writes the reference of one (manoeuvre, seed)."""
     return folder / f"{manoeuvre.lower()}_{'default' if seed is None else f'seed{seed}'}.npz"
+
+
+def seed_list(count: int, first: int = 1, default_guess: bool = True) -> list[int | None]:
+    """The guesses a run solves, in order: None (the default guess) unless
+    ``default_guess`` is false, then seeds ``first`` to ``first + count - 1``."""
+    if count < 0 or first < 1:
+        raise ValueError(f"--seeds must be >= 0 and --first-seed >= 1 (got {count}, {first})")
+    seeds: list[int | None] = [None] if default_guess else []
+    seeds += range(first, first + count)
+    if not seeds:
+        raise ValueError("nothing to solve: --seeds 0 with --no-default-guess")
+    return seeds
+
+
+def merged_rows(folders: list[Path]) -> list[dict]:
+    """The rows of finished runs (each folder's ``trajopt_bench.json``), one
+    list; a (manoeuvre, seed) solved in two of them is an error."""
+    rows: list[dict] = []
+    seen: dict[tuple[str, int | None], Path] = {}
+    for folder in folders:
+        results = folder / "trajopt_bench.json"
+        if not results.is_file():
+            raise FileNotFoundError(f"no run in {folder} ({results} missing)")
+        for row in json.loads(results.read_text()):
+            key = (row["manoeuvre"], row["seed"])
+            if key in seen:
+                raise ValueError(f"{key[0]} seed {key[1]} is in both {seen[key]} and {folder}")
+            seen[key] = folder
+            rows.append(row)
+    return rows
 
 
 def replay_measures(ref: ReferenceMotion) -> dict:
@@ -126,17 +161,28 @@ def run_one(job: tuple[str, int | None, int, dict[str, str], Path | None, bool])
     return row
 
 
+def meets_one_step(row: dict) -> bool:
+    """A replayed row meets the one-step targets. Rows written before
+    ``one_step_meets`` was recorded (2026-12-24) are judged away from the
+    strike alone, as their p90 and maximum allow."""
+    if "one_step_meets" in row:
+        return bool(row["one_step_meets"])
+    return row["one_step_p90"] <= ONE_STEP_P90 and row["one_step_max"] <= ONE_STEP_MAX
+
+
 def table(rows: list[dict], nodes: int) -> str:
     """Markdown: one row per manoeuvre, in the toolkit's order. Rows with a
     replay (``--replay``) add how many solved references pass the tracking
     check and their median board RMS, and (rows with ``phases``, since
     2026-12-23) how many track from every phase (``check --phases``: from
     their own state at the wheel lift, the strike, the peak and the
-    touchdown as well as from node 0); rows that carry ``J_F`` (since
-    2026-12-23) add the solved ones' median J_F."""
+    touchdown as well as from node 0) and how many meet the one-step
+    targets; rows that carry ``J_F`` (since 2026-12-23) add the solved ones'
+    median J_F."""
     replayed = any("tracks" in r for r in rows)
     efforts = any("J_F" in r for r in rows)
     phased = any("phases" in r for r in rows)
+    stepped = any("one_step_p90" in r for r in rows)
     head = (
         f"| manoeuvre (N = {nodes}) | solved | optimised contact sequence | median wall [s] | "
         "max wall [s] | median iterations | function evals / IPOPT rest [%] |"
@@ -145,6 +191,8 @@ def table(rows: list[dict], nodes: int) -> str:
         head += " passes the tracking check | median board RMS |"
     if phased:
         head += " tracks from every phase |"
+    if stepped:
+        head += " meets the one-step targets |"
     if efforts:
         head += " median J_F |"
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
@@ -170,6 +218,9 @@ def table(rows: list[dict], nodes: int) -> str:
             phases = [r["phases"] for r in mine if "phases" in r]
             every = sum(all(p["meets"] for p in ph.values()) for ph in phases)
             line += f" {every}/{len(phases)} |"
+        if stepped:
+            stepping = [r for r in mine if "one_step_p90" in r]
+            line += f" {sum(meets_one_step(r) for r in stepping)}/{len(stepping)} |"
         if efforts:
             solved = [r["J_F"] for r in mine if r["solved"] and "J_F" in r]
             line += f" {statistics.median(solved):.3f} |" if solved else " |"
@@ -181,6 +232,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--manoeuvres", nargs="+", default=list(MANOEUVRES))
     parser.add_argument("--seeds", type=int, default=20, help="perturbed guesses per manoeuvre")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=1,
+        help="number of the first perturbed guess (to extend an earlier run)",
+    )
+    parser.add_argument(
+        "--no-default-guess",
+        action="store_true",
+        help="solve only the perturbed guesses, not the default one",
+    )
     parser.add_argument("--nodes", type=int, default=60)
     parser.add_argument("--jobs", type=int, default=2, help="parallel solves")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
@@ -196,7 +258,16 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="measure the run in --out again from its --keep folder, without solving",
     )
+    parser.add_argument(
+        "--merge",
+        type=Path,
+        nargs="+",
+        metavar="DIR",
+        help="write one table for the finished runs in these folders to --out, without solving",
+    )
     args = parser.parse_args(argv)
+    if args.merge:
+        return merge_main(args.merge, args.out, args.nodes)
     if args.rereplay:
         return rereplay_main(args.out, args.keep, args.nodes)
     try:  # a bad setting fails now, not in a worker
@@ -205,10 +276,14 @@ def main(argv: list[str] | None = None) -> int:
             build_settings(m.upper(), overrides)
     except (KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"error: --set: {exc}") from None
+    try:
+        seeds = seed_list(args.seeds, args.first_seed, not args.no_default_guess)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
     jobs = [
         (m.upper(), seed, args.nodes, overrides, args.keep, args.replay)
         for m in args.manoeuvres
-        for seed in [None, *range(1, args.seeds + 1)]
+        for seed in seeds
     ]
     rows = []
     args.out.mkdir(parents=True, exist_ok=True)
@@ -228,6 +303,21 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows, args.nodes)
     print(text)
     write_text_atomic(args.out / "trajopt_bench.md", text + "\n")
+    return 0
+
+
+def merge_main(folders: list[Path], out: Path, nodes: int) -> int:
+    """``--merge``: the rows of several runs (say, seeds 1-9 and 10-20) in one
+    JSON and one table in ``out``."""
+    try:
+        rows = merged_rows(folders)
+    except (FileNotFoundError, ValueError) as exc:
+        raise SystemExit(f"error: --merge: {exc}") from None
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "trajopt_bench.json", json.dumps(rows, indent=1))
+    text = table(rows, nodes)
+    print(text)
+    write_text_atomic(out / "trajopt_bench.md", text + "\n")
     return 0
 
 

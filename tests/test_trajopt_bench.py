@@ -1,9 +1,13 @@
-"""benchmarks/trajopt_bench.py: its table counts what each manoeuvre's solves did."""
+"""benchmarks/trajopt_bench.py: its table counts what each manoeuvre's solves did;
+which guesses a run solves; finished runs merged into one table."""
 
 from __future__ import annotations
 
 import importlib.util
+import json
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location(
@@ -115,10 +119,7 @@ def test_rows_with_phases_count_the_solves_that_track_from_every_phase():
 
 
 def test_rereplay_measures_a_finished_run_again_from_its_kept_references(tmp_path, capsys):
-    import json
     import shutil
-
-    import pytest
 
     from ollie_env.reference import shipped_reference_path
 
@@ -145,3 +146,65 @@ def test_rereplay_measures_a_finished_run_again_from_its_kept_references(tmp_pat
     with pytest.raises(SystemExit, match="od_seed2.npz"):
         bench.main(["--rereplay", "--out", str(out), "--keep", str(keep)])
     assert (out / "trajopt_bench.json").read_text() == before
+
+
+def _seeded(manoeuvre: str, seed: int | None, **extra) -> dict:
+    return {**_row(manoeuvre, True, "optimised", 100.0 + (seed or 0)), "seed": seed, **extra}
+
+
+def _write_run(folder: Path, rows: list[dict]) -> Path:
+    folder.mkdir(parents=True)
+    (folder / "trajopt_bench.json").write_text(json.dumps(rows))
+    return folder
+
+
+def test_seed_list_extends_an_earlier_run_and_rejects_an_empty_one():
+    assert bench.seed_list(3) == [None, 1, 2, 3]
+    assert bench.seed_list(11, first=10, default_guess=False) == list(range(10, 21))
+    for count, first, default in ((-1, 1, True), (2, 0, True), (0, 1, False)):
+        with pytest.raises(ValueError):
+            bench.seed_list(count, first, default)
+    with pytest.raises(SystemExit, match="nothing to solve"):
+        bench.main(["--seeds", "0", "--no-default-guess", "--out", "/nonexistent/x"])
+
+
+def test_merge_writes_one_table_of_two_runs(tmp_path, capsys):
+    first = _write_run(tmp_path / "a", [_seeded("OU", None), _seeded("OU", 1)])
+    second = _write_run(tmp_path / "b", [{**_seeded("OU", 2), "solved": False}, _seeded("OD", 5)])
+    out = tmp_path / "merged"
+    assert bench.main(["--merge", str(first), str(second), "--out", str(out)]) == 0
+    rows = json.loads((out / "trajopt_bench.json").read_text())
+    keys = [(r["manoeuvre"], r["seed"]) for r in rows]
+    assert keys == [("OU", None), ("OU", 1), ("OU", 2), ("OD", 5)]
+    text = (out / "trajopt_bench.md").read_text()
+    assert "| OU | 2/3 | 2/3 | 101.0 |" in text  # a failed solve is not optimised
+    assert "| OD | 1/1 |" in text
+    assert text.index("| OD |") < text.index("| OU |")  # the toolkit's order
+    assert text.strip() in capsys.readouterr().out
+
+
+def test_merge_refuses_a_solve_in_two_runs_and_a_missing_run(tmp_path):
+    first = _write_run(tmp_path / "a", [_seeded("SO", 3)])
+    second = _write_run(tmp_path / "b", [_seeded("SO", 3)])
+    out = tmp_path / "merged"
+    with pytest.raises(SystemExit, match="SO seed 3 is in both"):
+        bench.main(["--merge", str(first), str(second), "--out", str(out)])
+    with pytest.raises(SystemExit, match="no run in"):
+        bench.main(["--merge", str(first), str(tmp_path / "none"), "--out", str(out)])
+    assert not out.exists()
+
+
+def test_the_one_step_column_counts_the_strike_where_it_was_recorded():
+    passing = {"one_step_p90": 0.1, "one_step_max": 0.4}
+    rows = [
+        _seeded("SO", None, **passing),  # an older row: judged away from the strike
+        _seeded("SO", 1, **passing, one_step_meets=False),  # its strike defect too large
+        _seeded("SO", 2, one_step_p90=0.25, one_step_max=0.4),
+        _seeded("SO", 3, one_step_p90=0.1, one_step_max=0.6),
+    ]
+    assert [bench.meets_one_step(r) for r in rows] == [True, False, False, False]
+    lines = bench.table(rows, 60).splitlines()
+    assert lines[0].endswith("| meets the one-step targets |")
+    assert lines[2].endswith(" 1/4 |")
+    # rows without one-step measures keep the table as it was
+    assert "one-step" not in bench.table([_row("SO", True, "optimised", 1.0)], 60)

@@ -212,8 +212,10 @@ def target_measures(ref: ReferenceMotion, config: SimConfig | None = None) -> di
     """A reference measured as the physical-fidelity targets are: the tracking
     replay (``board_rms`` [m], ``worst_event`` [nodes], ``ollie``, ``tracks``:
     the tracking targets met), the one-step defects away from the strike
-    (``one_step_p90``, ``one_step_max`` [m/s]) and the peak take-off and
-    landing GRFs (``takeoff_bw``, ``landing_bw`` [rider BW])."""
+    (``one_step_p90``, ``one_step_max`` [m/s]) and at it (``one_step_strike``
+    [m/s], None without a strike), ``one_step_meets`` (the one-step targets
+    met) and the peak take-off and landing GRFs (``takeoff_bw``,
+    ``landing_bw`` [rider BW])."""
     tracking = check_reference(ref, config=config)[1]
     one_step = one_step_summary(ref, config)
     grf = metrics.peak_grf_bw(ref)
@@ -224,6 +226,8 @@ def target_measures(ref: ReferenceMotion, config: SimConfig | None = None) -> di
         "tracks": tracking.meets_targets,
         "one_step_p90": one_step.p90,
         "one_step_max": float(one_step.away.max()),
+        "one_step_strike": one_step.at_strike,
+        "one_step_meets": one_step.meets_targets,
         "takeoff_bw": grf["takeoff"],
         "landing_bw": grf["landing"],
     }
