@@ -309,6 +309,8 @@ def main(argv: list[str] | None = None) -> int:
 def merge_main(folders: list[Path], out: Path, nodes: int) -> int:
     """``--merge``: the rows of several runs (say, seeds 1-9 and 10-20) in one
     JSON and one table in ``out``."""
+    if any(out.resolve() == folder.resolve() for folder in folders):
+        raise SystemExit(f"error: --merge: --out {out} is one of the runs; give it its own folder")
     try:
         rows = merged_rows(folders)
     except (FileNotFoundError, ValueError) as exc:

@@ -192,6 +192,11 @@ def test_merge_refuses_a_solve_in_two_runs_and_a_missing_run(tmp_path):
     with pytest.raises(SystemExit, match="no run in"):
         bench.main(["--merge", str(first), str(tmp_path / "none"), "--out", str(out)])
     assert not out.exists()
+    # the merged table may not overwrite one of its runs
+    third = _write_run(tmp_path / "c", [_seeded("SO", 4)])
+    with pytest.raises(SystemExit, match="is one of the runs"):
+        bench.main(["--merge", str(first), str(third), "--out", str(third)])
+    assert len(json.loads((third / "trajopt_bench.json").read_text())) == 1
 
 
 def test_the_one_step_column_counts_the_strike_where_it_was_recorded():
