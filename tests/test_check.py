@@ -185,3 +185,25 @@ def test_the_replays_tail_gap_is_the_models_at_rest():
     gaps = replay_gaps(replay(ref))
     for name in ("tail", "back_wheel", "back_foot"):
         assert gaps[name][0] == pytest.approx(ref["contact_gap"][0, ref.contact(name)], abs=1e-4)
+
+
+def test_target_measures_judge_the_strike_by_its_own_defect():
+    """A wrong effort in the tail-strike step shows in ``one_step_strike`` and
+    fails ``one_step_meets``, while the defects away from the strike stay."""
+    import dataclasses
+
+    from trajopt.outputs.check import ONE_STEP_MAX, target_measures
+
+    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    good = target_measures(ref)
+    assert good["one_step_meets"] and good["one_step_strike"] <= ONE_STEP_MAX
+    strike = int(ref["impact_nodes"][0])
+    arrays = dict(ref.arrays)
+    arrays["u"] = ref["u"].copy()
+    arrays["u"][strike, 2] += 1500.0  # the back leg's force, about 2 BW off in the strike step
+    wrong = target_measures(dataclasses.replace(ref, arrays=arrays))
+    assert wrong["one_step_strike"] > ONE_STEP_MAX
+    assert not wrong["one_step_meets"]
+    assert wrong["one_step_max"] == pytest.approx(good["one_step_max"])
+    no_strike = ReferenceMotion.load(shipped_reference_path("OD"))
+    assert target_measures(no_strike)["one_step_strike"] is None
