@@ -228,6 +228,18 @@ def table(rows: list[dict], nodes: int) -> str:
     return "\n".join(lines)
 
 
+def write_rows(rows: list[dict], out: Path) -> None:
+    """A run's rows as ``out/trajopt_bench.json`` (atomically)."""
+    write_text_atomic(out / "trajopt_bench.json", json.dumps(rows, indent=1))
+
+
+def write_table(rows: list[dict], out: Path, nodes: int) -> None:
+    """A run's table, printed and written to ``out/trajopt_bench.md``."""
+    text = table(rows, nodes)
+    print(text)
+    write_text_atomic(out / "trajopt_bench.md", text + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--manoeuvres", nargs="+", default=list(MANOEUVRES))
@@ -293,16 +305,14 @@ def main(argv: list[str] | None = None) -> int:
         for row in pool.map(run_one, jobs):
             rows.append(row)
             # rows so far, so that a run stopped early keeps what it measured
-            write_text_atomic(args.out / "trajopt_bench.json", json.dumps(rows, indent=1))
+            write_rows(rows, args.out)
             print(
                 f"{row['manoeuvre']} seed={row['seed']}: "
                 f"{'solved' if row['solved'] else 'FAILED'} in {row['wall_time']:.1f} s, "
                 f"{row['iterations']} iterations, attempts {row['attempts']}",
                 flush=True,
             )
-    text = table(rows, args.nodes)
-    print(text)
-    write_text_atomic(args.out / "trajopt_bench.md", text + "\n")
+    write_table(rows, args.out, args.nodes)
     return 0
 
 
@@ -316,10 +326,8 @@ def merge_main(folders: list[Path], out: Path, nodes: int) -> int:
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"error: --merge: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "trajopt_bench.json", json.dumps(rows, indent=1))
-    text = table(rows, nodes)
-    print(text)
-    write_text_atomic(out / "trajopt_bench.md", text + "\n")
+    write_rows(rows, out)
+    write_table(rows, out, nodes)
     return 0
 
 
@@ -332,10 +340,8 @@ def rereplay_main(out: Path, keep: Path | None, nodes: int) -> int:
         rows = rereplay(json.loads(results.read_text()), keep)
     except FileNotFoundError as exc:
         raise SystemExit(f"error: {exc}") from None
-    write_text_atomic(results, json.dumps(rows, indent=1))
-    text = table(rows, nodes)
-    print(text)
-    write_text_atomic(out / "trajopt_bench.md", text + "\n")
+    write_rows(rows, out)
+    write_table(rows, out, nodes)
     return 0
 
 

@@ -82,16 +82,15 @@ def board_sketch(p: SkaterParams, s: ProblemSettings, shift: int = 0) -> np.ndar
         t_edge = np.interp(s.step_edge_x, centre_x, t) if speed > 0 else T
         drop = 0.5 * p.gravity * np.clip(t - t_edge, 0, None) ** 2
         level = np.maximum(h_before - drop, h_after)
-    elif s.has_step and s.step_down:
-        # a popped ollie down: the board flies over the top until its back wheel
-        # passes the edge, then comes down to the low ground by the landing (a
-        # level that fell from the pop on would put the back wheel inside the step)
-        k = s.pop_node
-        edge = np.interp(s.step_edge_x, back_wheel_x, n) if speed > 0 else k
-        edge = float(np.clip(edge, k, land - 1))
-        level = h_before + (h_after - h_before) * _smooth((n - edge) / max(land - edge, 1))
     elif s.has_step:
-        blend = _smooth((n - s.pop_node) / max(land - s.pop_node, 1)) if s.pop_node else 0
+        # the level moves to the new ground's between the pop and the landing; a
+        # popped ollie down flies over the top until its back wheel passes the
+        # edge (a level that fell from the pop on put the back wheel inside the step)
+        start = s.pop_node
+        if s.pop_node and s.step_down:
+            edge = np.interp(s.step_edge_x, back_wheel_x, n) if speed > 0 else start
+            start = float(np.clip(edge, start, land - 1))
+        blend = _smooth((n - start) / max(land - start, 1)) if s.pop_node else 0
         level = h_before + (h_after - h_before) * blend
     # pivot about the back wheel while tilting
     y = level + hc * np.cos(theta) + half_wb * np.sin(theta) + lift
