@@ -14,6 +14,13 @@ the peak take-off and landing GRFs.
         --out benchmarks/results/fidelity_so.md
 
 A variant is ``LABEL=KEY=VALUE,KEY=VALUE`` (``LABEL=`` for the defaults).
+``--config FILE`` (repeatable, as ``trajopt solve``'s) sets a TOML or YAML
+file's settings under every variant; a variant's own keys win:
+
+    python benchmarks/fidelity_seeds.py OD --seeds 4 --variant popped= \
+        --config configs/compliant_wheels.toml --config configs/ollie_down_popped.toml \
+        --out benchmarks/results/fidelity_od_popped.md
+
 Every solve is the CLI's: two passes under ``polish_foot_clearance``
 (:mod:`trajopt.outputs.two_pass`; ``polish_foot_clearance=none`` for one).
 Writes a Markdown table (medians, and how many solves meet each target) and
@@ -40,6 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from ollie_env.sim import SimConfig  # noqa: E402
+from trajopt.formulation.config_file import load_config_file  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import BOARD_RMS_TARGET, EVENT_TARGET, target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
@@ -64,13 +72,27 @@ def parse_variant(text: str) -> tuple[str, dict[str, str]]:
         raise SystemExit(f"error: --variant {text!r}: {exc}") from None
 
 
+def variant_overrides(
+    variants: list[str], configs: list[Path]
+) -> list[tuple[str, dict[str, object]]]:
+    """Each ``--variant``'s (label, overrides) on top of the ``--config`` files'
+    settings (read in order, a later file's key over an earlier one's)."""
+    base: dict[str, object] = {}
+    for path in configs:
+        try:
+            base.update(load_config_file(path))
+        except (FileNotFoundError, ValueError) as exc:
+            raise SystemExit(f"error: --config: {exc}") from None
+    return [(label, {**base, **own}) for label, own in map(parse_variant, variants)]
+
+
 def kept_path(folder: Path, manoeuvre: str, label: str, seed: int | None) -> Path:
     """Where ``--keep`` writes the reference of one (variant, seed)."""
     slug = "".join(c if c.isalnum() else "_" for c in label.lower()).strip("_") or "defaults"
     return folder / f"{manoeuvre.lower()}_{slug}_{'default' if seed is None else seed}.npz"
 
 
-def run_one(job: tuple[str, str, dict[str, str], int | None, SimConfig, Path | None]) -> dict:
+def run_one(job: tuple[str, str, dict[str, object], int | None, SimConfig, Path | None]) -> dict:
     """Solve one (variant, seed) and measure its reference in the simulator
     ``config``; keep it in the folder ``keep`` when one is given."""
     manoeuvre, label, overrides, seed, config, keep = job
@@ -139,6 +161,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4, help="seeded solves besides the default")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--variant", action="append", required=True, help="LABEL=KEY=VALUE,...")
+    parser.add_argument(
+        "--config",
+        type=Path,
+        action="append",
+        default=[],
+        help="TOML or YAML file of settings under every variant (repeatable)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="Markdown table to write")
     parser.add_argument(
         "--contact-reach",
@@ -161,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: --contact-reach: {exc}") from None
     if args.out.suffix != ".md":
         raise SystemExit(f"error: --out must end in .md, got {args.out}")
-    variants = [parse_variant(v) for v in args.variant]
+    variants = variant_overrides(args.variant, args.config)
     for label, overrides in variants:  # bad settings fail now, not in a worker
         try:
             build_settings(args.manoeuvre, overrides)

@@ -49,3 +49,29 @@ def test_config_file(tmp_path, capsys):
     cfg.write_text("[model]\ndeck_mass = -3.0\n")
     assert main(["solve", "SO", "--out", str(tmp_path / "r.npz"), "--config", str(cfg)]) == 2
     assert "deck_mass" in capsys.readouterr().err
+
+
+def test_later_config_files_override_earlier_ones(tmp_path, monkeypatch):
+    """``--config`` is repeatable: every file is read, and where two set the same
+    key the later one wins (the earlier deck_mass alone would be an error)."""
+    import trajopt.outputs.two_pass as two_pass
+
+    seen = []
+
+    def capture(params, settings, **_):
+        seen.append((params, settings))
+        raise KeyboardInterrupt  # stop before solving: the settings are what is tested
+
+    monkeypatch.setattr(two_pass, "solve_cold_two_pass", capture)
+    first, second = tmp_path / "a.toml", tmp_path / "b.yaml"
+    first.write_text("[model]\ndeck_mass = -3.0\n[problem]\npop_node = 18\n")
+    second.write_text("deck_mass: 2.5\npeak_node: 31\n")
+    out = tmp_path / "r.npz"
+    argv = ["solve", "OD", "--out", str(out), "--quiet", "--config", str(first)]
+    assert main([*argv, "--config", str(second)]) == 130
+    params, settings = seen[0]
+    assert params.deck_mass == 2.5
+    assert (settings.pop_node, settings.peak_node) == (18, 31)
+    assert not out.exists()
+    # the earlier file alone is refused for its deck mass
+    assert main(argv) == 2 and len(seen) == 1

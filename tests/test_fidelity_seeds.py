@@ -59,3 +59,21 @@ def test_a_bad_variant_fails_before_any_solve(tmp_path):
     with pytest.raises(SystemExit, match="--start-grid"):
         fidelity.main(["OD", "--variant", "d=", "--start-grid", "99", "--out", str(out)])
     assert not out.exists()
+
+
+def test_config_files_sit_under_every_variant(tmp_path):
+    first, second = tmp_path / "a.toml", tmp_path / "b.toml"
+    first.write_text("[problem]\npop_node = 20\npeak_node = 37\n")
+    second.write_text("[problem]\npeak_node = 31\nmin_wheel_height = 0.25\n")
+    variants = fidelity.variant_overrides(["plain=", "low=min_wheel_height=0.1"], [first, second])
+    assert variants == [
+        ("plain", {"pop_node": 20, "peak_node": 31, "min_wheel_height": 0.25}),
+        ("low", {"pop_node": 20, "peak_node": 31, "min_wheel_height": "0.1"}),
+    ]
+    out = tmp_path / "f.md"
+    bad = tmp_path / "bad.toml"
+    bad.write_text("nosuch = 1\n")
+    for config, says in ((tmp_path / "missing.toml", "not found"), (bad, "nosuch")):
+        with pytest.raises(SystemExit, match=f"--config.*{says}"):
+            fidelity.main(["OD", "--variant", "d=", "--config", str(config), "--out", str(out)])
+    assert not out.exists()
