@@ -51,6 +51,11 @@ COMMANDS = [
         "solves (exit 0)",
     ),
     (
+        "python -m trajopt solve OD --config configs/compliant_wheels.toml "
+        "--config configs/ollie_down_popped.toml --out {tmp}/refs/od_popped.npz",
+        "solves (exit 0)",
+    ),
+    (
         "python -m trajopt solve SO --start-grid 32 --out {tmp}/refs/so_grid.npz",
         "solves (exit 0)",
     ),
