@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from trajopt.formulation.config_file import load_config_file
@@ -44,3 +45,26 @@ def test_compliant_wheels_adds_the_spring_and_the_bounds():
 def test_config_is_documented(path):
     docs = (ROOT / "docs" / "physical_fidelity.md").read_text()
     assert f"configs/{path.name}" in docs
+
+
+def test_the_popped_ollie_down_asks_for_a_height_over_the_top():
+    """``ollie_down_popped.toml`` on the compliant file: OD strikes its tail and
+    must lift both wheels at the peak node, the back one while still over the
+    step's top in its sketch. A pop with no height lifts only the nose."""
+    from trajopt.solver.guess import board_sketch
+
+    overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
+    overrides.update(load_config_file(ROOT / "configs" / "ollie_down_popped.toml"))
+    params, settings = build_settings("OD", overrides)
+    assert params.wheel_stiffness > 0 and settings.pop_node < settings.peak_node
+    groups = {g: lo for g, _, lo, _ in transcribe(params, settings).constraints.groups}
+    assert settings.min_wheel_height > 0
+    assert np.all(groups["wheel_height"] == settings.min_wheel_height)
+    # the sketch's back wheel (board frame (-wheelbase/2, -clearance)) is over the top
+    x, _, pitch = board_sketch(params, settings)[settings.peak_node]
+    back_x = x - params.wheelbase / 2 * np.cos(pitch) + params.ground_clearance * np.sin(pitch)
+    assert back_x < settings.step_edge_x
+    # without the file's height, the same pop asks for none
+    bare = dict(overrides, min_wheel_height=None)
+    bare_groups = transcribe(*build_settings("OD", bare)).constraints.groups
+    assert "wheel_height" not in {g for g, *_ in bare_groups}
