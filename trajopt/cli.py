@@ -51,11 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", type=Path, required=True, help="reference file to write (.npz)")
     solve.add_argument("--nodes", type=int, help="number of nodes N (default 60)")
     _repeatable(solve, "--set", "sets", "KEY=VALUE", "override a model or problem setting")
-    solve.add_argument(
-        "--config",
-        type=Path,
-        action="append",
-        help="TOML or YAML file of settings (repeatable: a later file overrides an earlier)",
+    _repeatable(
+        solve, "--config", "config", "FILE", "TOML or YAML settings file (a later one's keys win)"
     )
     solve.add_argument(
         "--impact",
@@ -226,7 +223,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
     overrides: dict = {}
-    for path in args.config or []:
+    for path in args.config:
         overrides.update(load_config_file(path))
     overrides.update(parse_overrides(args.sets))
     if args.nodes is not None:
