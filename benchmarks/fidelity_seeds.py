@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ollie_env.atomic import write_text_atomic  # noqa: E402
 from ollie_env.sim import SimConfig  # noqa: E402
-from trajopt.formulation.config_file import load_config_file  # noqa: E402
+from trajopt.formulation.config_file import load_config_files  # noqa: E402
 from trajopt.formulation.settings import MANOEUVRES, build_settings, parse_overrides  # noqa: E402
 from trajopt.outputs.check import BOARD_RMS_TARGET, EVENT_TARGET, target_measures  # noqa: E402
 from trajopt.outputs.export import solution_reference  # noqa: E402
@@ -77,12 +77,10 @@ def variant_overrides(
 ) -> list[tuple[str, dict[str, object]]]:
     """Each ``--variant``'s (label, overrides) on top of the ``--config`` files'
     settings (read in order, a later file's key over an earlier one's)."""
-    base: dict[str, object] = {}
-    for path in configs:
-        try:
-            base.update(load_config_file(path))
-        except (FileNotFoundError, ValueError) as exc:
-            raise SystemExit(f"error: --config: {exc}") from None
+    try:
+        base = load_config_files(configs)
+    except (FileNotFoundError, ValueError) as exc:
+        raise SystemExit(f"error: --config: {exc}") from None
     return [(label, {**base, **own}) for label, own in map(parse_variant, variants)]
 
 

@@ -51,6 +51,7 @@ def test_the_popped_ollie_down_asks_for_a_height_over_the_top():
     """``ollie_down_popped.toml`` on the compliant file: OD strikes its tail and
     must lift both wheels at the peak node, the back one while still over the
     step's top in its sketch. A pop with no height lifts only the nose."""
+    from ollie_env.kinematics import ground_points
     from trajopt.solver.guess import board_sketch
 
     overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
@@ -60,10 +61,9 @@ def test_the_popped_ollie_down_asks_for_a_height_over_the_top():
     groups = {g: lo for g, _, lo, _ in transcribe(params, settings).constraints.groups}
     assert settings.min_wheel_height > 0
     assert np.all(groups["wheel_height"] == settings.min_wheel_height)
-    # the sketch's back wheel (board frame (-wheelbase/2, -clearance)) is over the top
-    x, _, pitch = board_sketch(params, settings)[settings.peak_node]
-    back_x = x - params.wheelbase / 2 * np.cos(pitch) + params.ground_clearance * np.sin(pitch)
-    assert back_x < settings.step_edge_x
+    # the sketch's back wheel is over the top there
+    back_wheel = ground_points(board_sketch(params, settings)[settings.peak_node], params)[0]
+    assert float(back_wheel[0]) < settings.step_edge_x
     # without the file's height, the same pop asks for none
     bare = dict(overrides, min_wheel_height=None)
     bare_groups = transcribe(*build_settings("OD", bare)).constraints.groups

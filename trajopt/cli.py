@@ -12,7 +12,7 @@ from pathlib import Path
 from ollie_env import metrics
 from ollie_env.control import PHYSICS_RATE_GAINS
 from ollie_env.reference import ReferenceError, ReferenceMotion
-from trajopt.formulation.config_file import load_config_file
+from trajopt.formulation.config_file import load_config_files
 from trajopt.formulation.settings import (
     IMPACT_MAPS,
     MANOEUVRES,
@@ -222,9 +222,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
-    overrides: dict = {}
-    for path in args.config:
-        overrides.update(load_config_file(path))
+    overrides: dict = load_config_files(args.config)
     overrides.update(parse_overrides(args.sets))
     if args.nodes is not None:
         overrides["nodes"] = args.nodes

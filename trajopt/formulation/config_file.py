@@ -8,6 +8,7 @@ the top level or in ``[model]`` and ``[problem]`` tables.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,15 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
                 )
             flat[name] = item
     return flat
+
+
+def load_config_files(paths: Iterable[str | Path]) -> dict[str, Any]:
+    """The overrides of several settings files, read in order: where two set the
+    same key the later one wins (``trajopt solve --config A --config B``)."""
+    merged: dict[str, Any] = {}
+    for path in paths:
+        merged.update(load_config_file(path))
+    return merged
 
 
 def _line_of(text: str, key: str) -> int | str:
