@@ -46,13 +46,13 @@ COMMANDS = [
         "does not solve (exit 1): eq. 7 leaves the tail falling",
     ),
     (
-        "python -m trajopt solve SO --config configs/compliant_wheels.toml "
-        "--out {tmp}/refs/so_compliant.npz",
+        "python -m trajopt solve SO --config configs/rigid_wheels.toml "
+        "--out {tmp}/refs/so_rigid.npz",
         "solves (exit 0)",
     ),
     (
-        "python -m trajopt solve OD --config configs/compliant_wheels.toml "
-        "--config configs/ollie_down_popped.toml --out {tmp}/refs/od_popped.npz",
+        "python -m trajopt solve OD --config configs/ollie_down_roll_off.toml "
+        "--out {tmp}/refs/od_roll_off.npz",
         "solves (exit 0)",
     ),
     (

@@ -122,11 +122,11 @@ class SkaterParams:
     #: station [kg]; 0: the paper's board, the deck carries all the mass
     truck_mass: float = 0.0
     #: vertical stiffness of each wheel's contact with the ground [N/m]
-    #: (urethane, bushings and deck flex lumped); 0: rigid wheels
-    wheel_stiffness: float = 0.0
+    #: (urethane, bushings and deck flex lumped); 0: rigid wheels, the paper's
+    wheel_stiffness: float = 1e5
     #: Hunt-Crossley damping of that contact [s/m]: the force is
     #: ``k d (1 + wheel_damping * rate)``, d the penetration [m], rate its rate [m/s]
-    wheel_damping: float = 0.0
+    wheel_damping: float = 0.5
     # --- rider ---
     torso_mass: float = 36.5  # kg
     torso_length: float = 0.80  # m

@@ -30,7 +30,8 @@ def test_law_is_zero_at_first_touch_and_grows_with_depth_and_rate():
     assert wheel_spring_force(SOFT, 0.01, 0.0) == pytest.approx(300.0)
     assert wheel_spring_force(SOFT, 0.01, 1.0) == pytest.approx(450.0)
     assert wheel_spring_force(SOFT, 0.01, -1.0) == pytest.approx(150.0)
-    assert not SkaterParams().compliant_wheels and SOFT.compliant_wheels
+    assert SkaterParams().compliant_wheels and SOFT.compliant_wheels  # the default board's are
+    assert not SkaterParams(wheel_stiffness=0.0).compliant_wheels
     with pytest.raises(ValueError, match="wheel_stiffness"):
         SkaterParams(wheel_stiffness=-1.0)
 

@@ -31,14 +31,19 @@ def test_config_builds_every_manoeuvre(path, manoeuvre):
     transcribe(params, settings)
 
 
-def test_compliant_wheels_adds_the_spring_and_the_bounds():
-    overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
-    rigid = {g for g, *_ in transcribe(*build_settings("SO", {})).constraints.groups}
+def test_rigid_wheels_take_away_the_spring_and_the_bounds():
+    """The defaults are compliant; ``rigid_wheels.toml`` gives the rigid board
+    back, without the spring's law and the bounds that came with it."""
+    overrides = load_config_file(ROOT / "configs" / "rigid_wheels.toml")
+    compliant = {g for g, *_ in transcribe(*build_settings("SO", {})).constraints.groups}
     params, settings = build_settings("SO", overrides)
-    compliant = {g for g, *_ in transcribe(params, settings).constraints.groups}
+    rigid = {g for g, *_ in transcribe(params, settings).constraints.groups}
+    assert params.wheel_stiffness == 0 and build_settings("SO", {})[0].wheel_stiffness > 0
     assert {"wheel_law", "stop_path", "wheel_descent"} <= compliant - rigid
-    # and the landing's tighter slip limit, from the peak on
-    assert settings.landing_slip_max < settings.loaded_slip_max
+    # the defaults' tighter slip limit from the peak on, which the rigid file drops
+    default_settings = build_settings("SO", {})[1]
+    assert default_settings.landing_slip_max < default_settings.loaded_slip_max
+    assert settings.landing_slip_max is None
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
@@ -47,16 +52,15 @@ def test_config_is_documented(path):
     assert f"configs/{path.name}" in docs
 
 
-def test_the_popped_ollie_down_asks_for_a_height_over_the_top():
-    """``ollie_down_popped.toml`` on the compliant file: OD strikes its tail and
-    must lift both wheels at the peak node, the back one while still over the
-    step's top in its sketch. A pop with no height lifts only the nose."""
+def test_the_ollie_down_pops_and_asks_for_a_height_over_the_top():
+    """OD's default strikes its tail and must lift both wheels at the peak
+    node, the back one while still over the step's top in its sketch (a pop
+    with no height lifts only the nose); ``ollie_down_roll_off.toml`` gives
+    the authors' roll-off back, with no pop and no height."""
     from ollie_env.kinematics import ground_points
     from trajopt.solver.guess import board_sketch
 
-    overrides = load_config_file(ROOT / "configs" / "compliant_wheels.toml")
-    overrides.update(load_config_file(ROOT / "configs" / "ollie_down_popped.toml"))
-    params, settings = build_settings("OD", overrides)
+    params, settings = build_settings("OD", {})
     assert params.wheel_stiffness > 0 and settings.pop_node < settings.peak_node
     groups = {g: lo for g, _, lo, _ in transcribe(params, settings).constraints.groups}
     assert settings.min_wheel_height > 0
@@ -64,7 +68,9 @@ def test_the_popped_ollie_down_asks_for_a_height_over_the_top():
     # the sketch's back wheel is over the top there
     back_wheel = ground_points(board_sketch(params, settings)[settings.peak_node], params)[0]
     assert float(back_wheel[0]) < settings.step_edge_x
-    # without the file's height, the same pop asks for none
-    bare = dict(overrides, min_wheel_height=None)
-    bare_groups = transcribe(*build_settings("OD", bare)).constraints.groups
-    assert "wheel_height" not in {g for g, *_ in bare_groups}
+    # the roll-off asks for neither
+    roll_off = load_config_file(ROOT / "configs" / "ollie_down_roll_off.toml")
+    _, rolled = build_settings("OD", roll_off)
+    assert rolled.pop_node is None and rolled.min_wheel_height is None
+    rolled_groups = transcribe(*build_settings("OD", roll_off)).constraints.groups
+    assert "wheel_height" not in {g for g, *_ in rolled_groups}

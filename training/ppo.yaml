@@ -9,6 +9,12 @@ default:
     early_termination: true
     init_noise: 0.75        # m/s horizontal push of the rider at reset (std)
     obs_noise: 0.0
+    # the PD loop's hinge damping [N m s/rad], held over each 10 ms control
+    # step: at the environment's default 30 the zero action loses every
+    # pushed episode of the midpoint references, rigid or compliant; at 10
+    # it lands most of them
+    # (docs/training.md, "Retrained on the compliant references")
+    gains: {hinge_kd: 10.0}
   eval_env:                 # overrides of env for evaluation: from the first node
     reference_state_init: false
   ppo:                      # stable_baselines3.PPO arguments
@@ -44,6 +50,8 @@ SO-riders:                  # one policy for riders of 55-95 kg
     param_bounds: {rider_mass: [55.0, 95.0]}   # the observation's rider-mass feature
     landing_bonus: 10.0       # without it: 32-58 % success over 600k steps
 OD-landing-bonus:           # a bonus for ending landed, on the board, upright
+  env: {landing_bonus: 10.0}
+SO-landing-bonus:
   env: {landing_bonus: 10.0}
 OU-landing-bonus:
   env: {landing_bonus: 10.0}

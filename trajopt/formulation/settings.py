@@ -86,18 +86,18 @@ class ProblemSettings:
     #: keep each step's whole path of the legs' extensions inside their hard
     #: stops, not only its ends (trapezoidal rule: a Bernstein bound on the
     #: step's parabola; trajopt.formulation.limits.add_stop_path)
-    stop_path: bool = False
+    stop_path: bool = True
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates of change squared over time [per
     #: BW^2/s]: a cost on pumping the legs fast
-    effort_rate_weight: float = 1e-4
+    effort_rate_weight: float = 1e-5
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
     #: leaves the feet's load on the deck free
     wheel_force_weight: float = 0.0
     #: fastest descent [m/s] of either wheel over a step, world frame (None:
     #: speed_max); free fall from 0.5 m reaches 3.1 m/s
-    wheel_descent_max: float | None = None
+    wheel_descent_max: float | None = 4.0
     #: least rise [m] of the rider's centre of mass at peak_node above its
     #: height at the first node (None: no bound): a rider who jumps, and whose
     #: flight gives the board the time to fall
@@ -107,7 +107,7 @@ class ProblemSettings:
     loaded_slip_max: float | None = 2.0
     #: a tighter limit [m/s] on that slip from peak_node on (every node where
     #: there is none): feet that land where they stay, not wide and sliding in
-    landing_slip_max: float | None = None
+    landing_slip_max: float | None = 1.0
     #: fastest approach [m/s] of a foot to the deck, along the deck's normal
     #: (None: speed_max): a foot set down rather than stamped; with
     #: foot_approach_time [s] it may add its gap over that time (it slows as it nears)
@@ -125,7 +125,7 @@ class ProblemSettings:
     #: schedule reading (0: the foot follows the reading). The tail strike is
     #: then the board's and tail's alone, with no foot resting on the deck
     #: through it (no effect without a pop_node)
-    front_foot_open_at_pop: int = 2
+    front_foot_open_at_pop: int = 0
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
     #: foot resting on the deck with less must leave it on its own
@@ -134,10 +134,10 @@ class ProblemSettings:
     #: least this far [m] off the deck at its end (None: a foot may graze the
     #: deck with no load, a contact no simulator resolves the same way)
     foot_clearance: float | None = None
-    foot_touch_load: float = 30.0
+    foot_touch_load: float = 60.0
     #: least distance [m] of each foot's centre of pressure from the deck's end on its side: a
     #: foot on the very end has half its sole over the edge, and slides off at the first drift
-    foot_end_margin: float = 0.0
+    foot_end_margin: float = 0.03
     #: a solved solve is solved again from its solution with ``foot_clearance``
     #: set to this [m] (None: one pass); the second pass is the one returned
     #: when it solves (trajopt.outputs.two_pass; the CLI, studies and benchmarks)
@@ -145,7 +145,7 @@ class ProblemSettings:
     #: the schedule reading the second pass tries first; the others follow in
     #: SCHEDULE_READINGS' order ("loads": the feet closed only where the first
     #: pass loads them with foot_touch_load, so the rest must clear the deck)
-    polish_first_reading: str = "gaps"
+    polish_first_reading: str = "loads"
     #: the second pass starts with the smooth-friction stages; False: with the exact-friction
     #: stage, from the first pass's solution (complementary already), IPOPT warm-started
     polish_smooth: bool = True
@@ -324,34 +324,33 @@ class ProblemSettings:
 
 
 #: What each manoeuvre changes from the base settings (the authors' set-up).
+#: The base settings are the compliant-wheel defaults of 2026-12-24
+#: (docs/physical_fidelity.md, "The compliant defaults"); the rigid-wheel
+#: defaults before them are configs/rigid_wheels.toml (and, for OD's roll-off,
+#: configs/ollie_down_roll_off.toml).
 MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     # SO's and OU's back wheel is left free over the two nodes before the
-    # strike, where the spinning board lifts it; RO keeps it closed, as its
-    # rolling solves track more often so (docs/physical_fidelity.md, "The
-    # back wheel's graze")
+    # strike, where the spinning board lifts it (docs/physical_fidelity.md,
+    # "The back wheel's graze")
     "SO": {"back_wheel_open_before_pop": 2},
-    # RO's rolling solves track more often with the lighter cost on the
-    # efforts' rates (docs/physical_fidelity.md, "The efforts' rates")
     "RO": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
         "ground_penalty_gain": 10.0,
-        "effort_rate_weight": 1e-5,
     },
+    # OD pops off the top half a metre before the edge; at node 31 the back
+    # wheel, still over the top, clears it by 0.25 m. Without a height the
+    # cheapest pop lifts the nose alone and the back wheel skims the top
+    # (docs/physical_fidelity.md, "One compliant file over seeds, and an
+    # ollie down that clears the top")
     "OD": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
         "ground_penalty_gain": 10.0,
         "step_height": 0.36,
         "step_down": True,
-        # OD meets every replay target with the first-order rule over seeds,
-        # and solves its default guess about six times faster so
-        # (docs/physical_fidelity.md, "The efforts' rates")
-        "eom_point": "start",
-        "effort_rate_weight": 1e-5,
-        "pop_node": None,
-        "peak_node": None,
-        "min_wheel_height": None,
+        "peak_node": 31,
+        "min_wheel_height": 0.25,
     },
     "OU": {
         "initial_speed_max": 5.0,
@@ -360,11 +359,6 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_height": 0.1,
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge
-        # OU's light front foot rests on the deck with 15-20 N through its
-        # flight; at 30 N the second pass lifts it 5 mm for one node at a
-        # time instead, a hop the simulator's foot does not make
-        # (docs/physical_fidelity.md, "OU's touch load")
-        "foot_touch_load": 15.0,
         "back_wheel_open_before_pop": 2,
     },
 }
