@@ -42,7 +42,8 @@ HEINEN_BEST_GAIN, HEINEN_WHEELBASE_GAIN = 0.111, 0.026
 def solve(out: Path, design: str | None, sets: list[str]) -> list[str]:
     """Run one solve; returns its command (raises with the log on failure)."""
     cmd = ["python", "-m", "trajopt", "solve", "SO", "--objective", "height", "--quiet"]
-    cmd += ["--out", str(out)]
+    # the design is of a rigid-wheeled board: --design does not yet take springs
+    cmd += ["--config", "configs/rigid_wheels.toml", "--out", str(out)]
     if design:
         cmd += ["--design", design]
     for item in sets:

@@ -106,6 +106,7 @@ COMMANDS = [
     ),
     (
         "python -m trajopt solve SO --objective height --design deck_length,wheelbase "
+        "--config configs/rigid_wheels.toml "
         "--set step_factor_max=1.5 --out {tmp}/refs/so_board.npz",
         "solves (exit 0)",
     ),

@@ -23,6 +23,14 @@ PREVIOUS_SO = (
     / "so.npz"
 )
 
+#: the rigid-wheel references shipped until the compliant defaults
+#: (2026-12-24): SO, RO and OU with the midpoint rule, OD's roll-off
+RIGID_REFERENCES = (
+    Path(__file__).resolve().parents[1] / "training" / "references" / "shipped_until_2026-12-24"
+)
+#: OD without a pop: the authors' roll-off off the step (as ``--set`` values)
+ROLL_OFF = {"pop_node": "none", "peak_node": "none", "min_wheel_height": "none"}
+
 
 def sketch_reference(manoeuvre: str = "SO"):
     """The kinematic sketch exported as a reference (valid format, not a solution)."""

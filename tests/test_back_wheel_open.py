@@ -13,13 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers import ROLL_OFF
 from trajopt.formulation.schedule import SOLUTION_LOADS, schedule_from_guess
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.guess import initial_guess
 
 
-def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps"):
-    p, s = build_settings(manoeuvre, {"back_wheel_open_before_pop": nodes})
+def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps", **extra):
+    p, s = build_settings(manoeuvre, {"back_wheel_open_before_pop": nodes, **extra})
     guess = initial_guess(p, s)
     if reading != "gaps":  # a guess as a solution carries it: every contact loaded
         guess[SOLUTION_LOADS] = np.full((4, s.nodes), 100.0)
@@ -40,8 +41,8 @@ def test_the_back_wheel_is_open_over_the_nodes_before_the_pop(reading):
 
 
 def test_without_a_pop_the_setting_changes_nothing():
-    _, before = _schedule("OD", 0)
-    _, after = _schedule("OD", 3)
+    _, before = _schedule("OD", 0, **ROLL_OFF)
+    _, after = _schedule("OD", 3, **ROLL_OFF)
     np.testing.assert_array_equal(after.wheels, before.wheels)
 
 

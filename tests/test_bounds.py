@@ -64,7 +64,10 @@ def test_a_tighter_speed_bound_is_reached_where_the_board_exceeds_it(so):
 
 def test_human_limits_are_read_only_where_the_settings_set_them(so):
     names = [use.name for use in bound_uses(so)]
-    assert not any("rate" in n or "power" in n or "descent" in n for n in names)
+    assert not any("rate" in n or "power" in n for n in names)
+    assert "back_wheel descent" in names  # the defaults' touchdown bound
+    unset = [use.name for use in bound_uses(edited(so, wheel_descent_max=None))]
+    assert not any("descent" in n for n in unset)
     i = list(so["u_names"]).index("F_f")
     fastest = float(np.abs(np.diff(so["u"][:, i]) / np.diff(so["t"])).max())
     ref = edited(so, leg_force_rate_max=fastest, wheel_descent_max=100.0)

@@ -3,6 +3,7 @@ import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.replay import contact_events, event_errors
+from tests.helpers import RIGID_REFERENCES
 from trajopt.outputs.check import check_reference
 
 
@@ -90,7 +91,9 @@ def test_a_step_that_ends_in_the_simulators_strike_is_compared_after_the_impact(
     from ollie_env.sim import Ground, OllieSim, SimConfig
     from trajopt.outputs.check import ONE_STEP_MAX
 
-    ref = ReferenceMotion.load(shipped_reference_path("SO"))
+    # the rigid-wheeled SO shipped until 2026-12-24: its strike changes the
+    # bodies' velocities by more than the one-step target
+    ref = ReferenceMotion.load(RIGID_REFERENCES / "so.npz")
     k = int(ref["impact_nodes"][0])
     order = [ref.body(name) for name in BODY_NAMES]
     before, after = ref["impact_body_vel"][0, 0][order], ref["impact_body_vel"][0, 1][order]
@@ -205,5 +208,5 @@ def test_target_measures_judge_the_strike_by_its_own_defect():
     assert wrong["one_step_strike"] > ONE_STEP_MAX
     assert not wrong["one_step_meets"]
     assert wrong["one_step_max"] == pytest.approx(good["one_step_max"])
-    no_strike = ReferenceMotion.load(shipped_reference_path("OD"))
+    no_strike = ReferenceMotion.load(RIGID_REFERENCES / "od.npz")  # the roll-off OD
     assert target_measures(no_strike)["one_step_strike"] is None

@@ -27,7 +27,8 @@ def test_config_builds_every_manoeuvre(path, manoeuvre):
     params, settings = build_settings(manoeuvre, overrides)
     for key, value in overrides.items():
         source = params if hasattr(params, key) else settings
-        assert getattr(source, key) == value, key
+        expected = None if isinstance(value, str) and value.lower() == "none" else value
+        assert getattr(source, key) == expected, key
     transcribe(params, settings)
 
 

@@ -13,7 +13,7 @@ from trajopt.formulation.impact import contact_rows
 from trajopt.formulation.problem import build_node_functions, transcribe
 from trajopt.formulation.settings import ProblemSettings
 
-P = SkaterParams()
+P = SkaterParams(wheel_stiffness=0.0, wheel_damping=0.0)  # --design takes rigid wheels
 Q = np.array([0.3, 0.15, 0.2, 0.25, 0.85, 0.05, 1.5, -0.2, 0.2, 0.3, 0.1])
 DQ = np.linspace(-1.0, 1.0, 11)
 
@@ -62,6 +62,8 @@ def test_design_problem_has_bounded_variables_and_the_overhang_rule():
     names = [g[0] for g in prob.constraints.groups]
     assert "design_overhang" in names and "wheel_peak_below" in names
     assert "design" not in transcribe(P, ProblemSettings()).variables.blocks
+    with pytest.raises(ValueError, match="compliant wheels"):
+        transcribe(SkaterParams(), s)  # the default board's wheels are springs
 
 
 @pytest.mark.parametrize(

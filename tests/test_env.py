@@ -176,17 +176,20 @@ def test_reward_terms_are_reported_and_weighted():
 def test_zero_pd_action_with_feedforward_is_the_tracking_replay():
     """The environment and ``trajopt check``'s tracking replay apply the same control.
 
-    On OD, which control-rate PD tracking lands (the test of the outcome).
+    On OD, which control-rate PD tracking lands (the test of the outcome) with
+    the hinge damping training uses (ppo.yaml).
     """
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
     config = SimConfig()
-    run = replay(ref, TrackingGains(), config)
+    gains = TrackingGains(hinge_kd=10.0)
+    run = replay(ref, gains, config)
     env = gym.make(
         "Ollie-v0",
         manoeuvre="OD",
         reference_state_init=False,
         early_termination=False,
         sim_config=config,
+        gains=gains,
     )
     env.reset(seed=0)
     board = [env.unwrapped.sim.bodies["board"].position]

@@ -11,7 +11,7 @@ import pytest
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
-from tests.helpers import PREVIOUS_SO
+from tests.helpers import PREVIOUS_SO, RIGID_REFERENCES
 from trajopt.formulation.dynamics import eom_functions, eom_state, forward_dynamics
 from trajopt.formulation.problem import eom_row_scale
 from trajopt.formulation.settings import ProblemSettings
@@ -142,11 +142,12 @@ def test_the_midpoint_rule_removes_the_integrators_part_of_the_defect():
 
 def test_a_midpoint_files_foot_loads_are_read_in_the_frame_where_they_act():
     """Its foot forces are rotated by the deck's angle at each step's midpoint:
-    read there, the shipped RO's front foot carries exactly the 30 N touch load
-    through its flight; read on the node's deck normal, 1-2 N less."""
+    read there, the rigid-wheeled RO shipped until 2026-12-24 carries exactly
+    its 30 N touch load on the front foot through its flight; read on the
+    node's deck normal, 1-2 N less."""
     from ollie_env.metrics import contact_loads
 
-    ref = ReferenceMotion.load(shipped_reference_path("RO"))
+    ref = ReferenceMotion.load(RIGID_REFERENCES / "ro.npz")
     assert ref.meta["settings"]["eom_point"] == "midpoint"
     front = ref.contact("front_foot")
     loads = contact_loads(ref)[28:32, front]

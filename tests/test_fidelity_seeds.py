@@ -36,7 +36,10 @@ def test_variants_parse_and_bad_ones_fail_before_any_solve(tmp_path):
 
 def test_one_solve_is_measured_like_the_check(tmp_path):
     out, keep = tmp_path / "od.md", tmp_path / "kept"
-    argv = ["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", "--out", str(out)]
+    # the rigid-wheeled roll-off OD of before 2026-12-24: a one-minute solve
+    files = ("rigid_wheels.toml", "ollie_down_roll_off.toml")
+    rigid = [arg for f in files for arg in ("--config", str(ROOT / "configs" / f))]
+    argv = ["OD", "--seeds", "0", "--jobs", "1", "--variant", "d=", *rigid, "--out", str(out)]
     assert fidelity.main([*argv, "--keep", str(keep)]) == 0
     (row,) = json.loads(out.with_suffix(".json").read_text())
     assert row["solved"] and row["ollie"]

@@ -8,13 +8,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers import ROLL_OFF
 from trajopt.formulation.schedule import SOLUTION_LOADS, schedule_from_guess
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.guess import initial_guess
 
 
-def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps"):
-    p, s = build_settings(manoeuvre, {"front_foot_open_at_pop": nodes})
+def _schedule(manoeuvre: str, nodes: int, reading: str = "gaps", **extra):
+    p, s = build_settings(manoeuvre, {"front_foot_open_at_pop": nodes, **extra})
     guess = initial_guess(p, s)
     if reading != "gaps":  # a guess as a solution carries it: every contact loaded
         guess[SOLUTION_LOADS] = np.full((4, s.nodes), 100.0)
@@ -36,8 +37,8 @@ def test_the_front_foot_is_open_either_side_of_the_pop(manoeuvre, reading):
 
 
 def test_without_a_pop_the_setting_changes_nothing():
-    _, before = _schedule("OD", 0)
-    _, after = _schedule("OD", 3)
+    _, before = _schedule("OD", 0, **ROLL_OFF)
+    _, after = _schedule("OD", 3, **ROLL_OFF)
     np.testing.assert_array_equal(after.feet, before.feet)
 
 

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from ollie_env.metrics import grazing_contact_speed
-from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from ollie_env.reference import ReferenceMotion
+from tests.helpers import RIGID_REFERENCES
 from trajopt.formulation.objective import APPROACH_SMOOTHING, approach_speed, graze_term
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
@@ -70,7 +71,8 @@ def _resting_board(p, s):
 
 def test_an_unloaded_wheel_moving_into_the_ground_is_charged():
     weight, k, speed = 1e4, 5, 0.2
-    p, s = build_settings("SO", {"graze_weight": weight})
+    # rigid wheels: compliant ones are charged for nothing (the next test but one)
+    p, s = build_settings("SO", {"graze_weight": weight, "wheel_stiffness": 0.0})
     prob, values = _resting_board(p, s)
     at_rest = _j_s(prob, values)
     # the board sinks at node k+1 with nothing loaded: both wheel points move
@@ -132,7 +134,7 @@ def test_with_compliant_wheels_only_the_feet_are_charged():
 
 
 def test_the_metric_sees_an_unloaded_wheel_moving_into_the_ground():
-    ref = ReferenceMotion.load(shipped_reference_path("OD"))
+    ref = ReferenceMotion.load(RIGID_REFERENCES / "od.npz")  # rigid wheels, rolling off
     before = grazing_contact_speed(ref)
     assert before.max() < 0.02  # OD rolls on loaded wheels, its feet on the deck
     nodes = np.arange(3, 7)

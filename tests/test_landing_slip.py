@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.helpers import constraint_group, evaluate_rows
+from tests.helpers import ROLL_OFF, constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 
@@ -41,7 +41,7 @@ def _rows(manoeuvre: str, overrides: dict):
 
 
 def test_without_the_landing_limit_every_node_has_the_loaded_one():
-    rows, s = _rows("SO", {})
+    rows, s = _rows("SO", {"landing_slip_max": "none"})
     np.testing.assert_allclose(rows, LOAD * (SLIP - s.loaded_slip_max))
     assert np.all(rows < 0)  # 1.5 m/s is within the 2 m/s limit
 
@@ -60,7 +60,7 @@ def test_a_landing_limit_looser_than_the_loaded_one_changes_nothing():
 
 
 def test_without_a_peak_node_the_landing_limit_holds_at_every_node():
-    rows, s = _rows("OD", {"landing_slip_max": "1"})
+    rows, s = _rows("OD", {"landing_slip_max": "1", **ROLL_OFF})
     assert s.peak_node is None
     np.testing.assert_allclose(rows, LOAD * (SLIP - 1.0))
 
@@ -73,7 +73,7 @@ def test_the_landing_limit_alone_leaves_the_flight_free():
 
 
 def test_no_limit_no_rows():
-    rows, _ = _rows("SO", {"loaded_slip_max": "none"})
+    rows, _ = _rows("SO", {"loaded_slip_max": "none", "landing_slip_max": "none"})
     assert rows is None
 
 

@@ -8,6 +8,7 @@ import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.replay import replay
+from tests.helpers import RIGID_REFERENCES
 from trajopt.cli import main
 from trajopt.outputs.check import PHYSICS_RATE_GAINS, check_replays, evaluate
 from trajopt.outputs.replay_phases import format_phase_rows, phase_nodes, phase_replays
@@ -60,7 +61,7 @@ def test_the_phases_follow_the_reference_contacts(so):
 
 
 def test_od_has_no_strike_phase_and_holds_from_every_phase():
-    od = ReferenceMotion.load(shipped_reference_path("OD"))
+    od = ReferenceMotion.load(RIGID_REFERENCES / "od.npz")  # the roll-off OD
     rows = phase_replays(od)
     assert "before strike" not in [r.phase for r in rows]
     assert all(r.row.meets_targets for r in rows), format_phase_rows(rows)
@@ -92,7 +93,7 @@ def test_the_benchmark_table_groups_files_and_marks_met_phases(tmp_path):
     spec = importlib.util.spec_from_file_location("replay_phases_bench", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    od = str(shipped_reference_path("OD"))
+    od = str(RIGID_REFERENCES / "od.npz")  # the roll-off OD: no strike
     groups = bench.parse_groups([od, "--group", "again", od])
     assert list(groups) == ["files", "again"] and len(groups["again"]) == 1
     out = tmp_path / "phases.md"

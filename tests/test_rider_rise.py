@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
-from tests.helpers import constraint_group, evaluate_rows
+from tests.helpers import ROLL_OFF, constraint_group, evaluate_rows
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 
@@ -45,7 +45,7 @@ def test_the_rise_row_is_the_riders_rise_to_the_peak_node_less_the_bound(least):
     row = float(evaluate_rows(prob, expr, x).item())
     height = _rider_height(ref)
     rise = height[s.peak_node] - height[0]
-    assert 0.1 < rise < 0.2  # the shipped SO's rider rises about 15 cm by its peak node
+    assert 0.1 < rise < 0.25  # the shipped SO's rider rises about 23 cm by its peak node
     assert row == pytest.approx(rise - least, abs=1e-9)
     assert np.all(lo == 0.0) and np.all(np.isinf(hi))
     # so the shipped motion meets a 5 cm bound and breaks a 30 cm one
@@ -57,5 +57,6 @@ def test_the_rise_row_is_the_riders_rise_to_the_peak_node_less_the_bound(least):
     [("SO", "0", "rider_rise_min must be positive [m]"), ("OD", "0.2", "needs a peak_node")],
 )
 def test_a_rise_that_cannot_be_met_is_refused(manoeuvre, value, says):
+    no_pop = ROLL_OFF if manoeuvre == "OD" else {}  # the roll-off OD has no peak node
     with pytest.raises(ValueError, match=says.replace("[", r"\[").replace("]", r"\]")):
-        build_settings(manoeuvre, {"rider_rise_min": value})
+        build_settings(manoeuvre, {"rider_rise_min": value, **no_pop})

@@ -8,9 +8,11 @@ from ollie_env.env import ENV_SIM_CONFIG
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
+from tests.helpers import RIGID_REFERENCES
 from trajopt.formulation.dynamics import forward_dynamics
 
-P = SkaterParams()
+#: rigid wheels (compliant ones are tested in test_compliant_wheels.py)
+P = SkaterParams(wheel_stiffness=0.0, wheel_damping=0.0)
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +67,7 @@ def test_replay_is_bit_identical(so):
 
 def _board_only(theta: float, height: float, restarts: int = 0):
     """A board above flat ground; the rider parked far away, out of reach."""
-    sim = OllieSim(config=SimConfig(control_dt=0.002, substeps=10))
+    sim = OllieSim(P, config=SimConfig(control_dt=0.002, substeps=10))
     for _ in range(restarts):
         sim.restart()
     q = np.array([0.225, height, theta, 20.0, 5.0, 0.0, np.pi / 2, 0.0, 0.3, 0.0, 0.3])
@@ -169,7 +171,7 @@ def test_a_sticking_foot_pins_its_foot_point_while_the_leg_turns():
     """
     from ollie_env.ground import Ground
 
-    od = ReferenceMotion.load(shipped_reference_path("OD"))
+    od = ReferenceMotion.load(RIGID_REFERENCES / "od.npz")  # the rigid-wheeled roll-off OD
     sim = OllieSim(
         SkaterParams.from_dict(od.meta["params"]), Ground.from_settings(od.meta["settings"])
     )
@@ -274,7 +276,8 @@ def test_contact_reach_of_the_slop_makes_every_zero_gap_contact_touch(manoeuvre)
     deck) are open for Chipmunk unless the shapes reach the slop past them."""
     from ollie_env.sim_build import COLLISION_SLOP
 
-    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+    # the rigid-wheel references (a compliant wheel touches where its spring is compressed)
+    ref = ReferenceMotion.load(RIGID_REFERENCES / f"{manoeuvre.lower()}.npz")
     params = SkaterParams.from_dict(ref.meta["params"])
     names = [str(n) for n in ref["contact_names"]]
     contacts = ("back_wheel", "front_wheel", "back_foot", "front_foot")

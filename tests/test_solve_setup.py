@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tests.helpers import ROLL_OFF
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.schedule import schedule_from_guess
 from trajopt.formulation.settings import build_settings
@@ -112,9 +113,9 @@ def test_a_seeded_cold_start_takes_its_schedule_from_the_unperturbed_sketch(solv
 
 
 def test_the_retry_ladder_skips_a_shift_that_leaves_the_sketch_unchanged(solve_calls):
-    """OD rolls off the step without a pop: a shifted peak gives the same sketch."""
+    """The roll-off OD has no pop: a shifted peak gives the same sketch."""
     for manoeuvre, attempts in (("OD", 1), ("SO", 3)):
-        params, settings = build_settings(manoeuvre)
+        params, settings = build_settings(manoeuvre, ROLL_OFF if manoeuvre == "OD" else {})
         solve_module.solve_cold(params, settings, seed=8, shifts=(0, -3, 3), printer=None)
         assert [call[0] for call in solve_calls].count(manoeuvre) == attempts
 

@@ -77,7 +77,8 @@ def _names(overrides: dict) -> set[str]:
 
 
 def test_the_stop_path_rows_exist_only_with_the_setting_and_the_trapezoid_rule():
-    assert "stop_path" not in _names({})
+    assert "stop_path" not in _names({"stop_path": "false"})
+    assert "stop_path" in _names({})  # on by default since 2026-12-24
     assert "stop_path" in _names({"stop_path": "true"})
     assert "stop_path" not in _names({"stop_path": "true", "position_rule": "euler"})
 

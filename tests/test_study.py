@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 import signal
 import subprocess
@@ -38,8 +39,13 @@ def test_grids_ranges_and_samples():
     assert parse_grid("rider_mass=55:95:10") == ("rider_mass", [55, 65, 75, 85, 95])
     assert parse_grid("deck_length=0.7,0.8") == ("deck_length", [0.7, 0.8])
     assert parse_range("step_height=0.1:0.5") == ("step_height", (0.1, 0.5))
-    space = build_space("SO", ["rider_mass=60,80", "deck_length=0.7,0.75,0.8"], [], None, 0, {})
-    assert len(space.points()) == 6 and space.points()[0] == {"rider_mass": 60, "deck_length": 0.7}
+    space = build_space("SO", ["rider_mass=60,80", "deck_length=0.75,0.8,0.85"], [], None, 0, {})
+    assert len(space.points()) == 6 and space.points()[0] == {"rider_mass": 60, "deck_length": 0.75}
+    # a 0.7 m deck puts the back foot's start within the defaults' 3 cm end margin:
+    # refused before any solve, naming the setting
+    with pytest.raises(ValueError, match="foot_end_margin"):
+        build_space("SO", ["deck_length=0.7,0.8"], [], None, 0, {})
+    assert build_space("SO", ["deck_length=0.7"], [], None, 0, {"foot_end_margin": "0"}).points()
     sampled = build_space("OD", [], ["step_height=0.1:0.5", "rider_mass=55:95"], 8, 3, {})
     points = sampled.points()
     assert len(points) == 8 and points == sampled.points()  # seeded: the same points again
@@ -91,10 +97,14 @@ def test_a_point_that_runs_out_of_time_is_recorded_and_the_rest_goes_on(tmp_path
 
 
 def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
-    # Riders within a kilogram of the default (73 kg) solve OD from a cold start
-    # in a few minutes at most; far from it the solve takes several times longer.
+    # Riders within a kilogram of the default (73 kg) solve the rigid-wheeled
+    # roll-off OD (the defaults until 2026-12-24, from the two settings files)
+    # from a cold start in a few minutes at most; far from it, or with the
+    # compliant defaults' pop, the solve takes several times longer.
     out = tmp_path / "study"
     command = [sys.executable, "-m", "trajopt", "sweep", "OD", "--grid", "rider_mass=73,74"]
+    for settings_file in ("configs/rigid_wheels.toml", "configs/ollie_down_roll_off.toml"):
+        command += ["--config", settings_file]
     command += ["--out", str(out), "--workers", "1", "--no-progress"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 480
@@ -106,6 +116,9 @@ def test_a_killed_study_resumes_without_redoing_a_finished_point(tmp_path):
         time.sleep(0.5)
     first = rows(out)
     assert len(first) == 1
+    # the files' settings are the study's fixed ones
+    fixed = json.loads((out / "study.json").read_text())["fixed"]
+    assert fixed["wheel_stiffness"] == 0 and fixed["pop_node"] == "none"
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)

@@ -45,7 +45,9 @@ def test_a_grazing_wheel_is_closed_by_its_gap_and_open_by_its_load():
 
 
 def test_feet_read_off_their_loads_must_reach_the_touch_load_under_clearance():
-    params, settings, guess, loads = _guess_with_loads("SO", foot_clearance=0.005)
+    params, settings, guess, loads = _guess_with_loads(
+        "SO", foot_clearance=0.005, foot_touch_load=30.0, front_foot_open_at_pop=2
+    )
     loads[2:, :] = 10.0  # both feet rest with 10 N
     loads[3, 7] = 50.0
     guess[SOLUTION_LOADS] = loads
@@ -110,7 +112,7 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
 
     monkeypatch.setattr(two_pass, "solve_warm", unsolved)
     kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printer=None)
-    assert readings == ["gaps", "wheel loads", "loads"]  # every reading tried in turn
+    assert readings == ["loads", "gaps", "wheel loads"]  # every reading tried in turn
     assert kept.solved and kept.problem.settings.foot_clearance is None
     assert kept.contact_sequence == first.contact_sequence
     assert [e.get("pass") for e in kept.stage_log].count(2) == 3
@@ -122,7 +124,9 @@ def test_the_first_reading_is_the_settings_and_a_solved_one_ends_the_search(
     params, settings, first = first_pass
     loads_first = dataclasses.replace(settings, polish_first_reading="loads")
     assert two_pass.reading_order(loads_first) == ("loads", "gaps", "wheel loads")
-    assert two_pass.reading_order(settings) == ("gaps", "wheel loads", "loads")
+    gaps_first = dataclasses.replace(settings, polish_first_reading="gaps")
+    assert two_pass.reading_order(gaps_first) == ("gaps", "wheel loads", "loads")
+    assert settings.polish_first_reading == "loads"  # the default since 2026-12-24
     readings = []
 
     def solved_under_gaps(
@@ -175,7 +179,8 @@ def test_a_reading_that_schedules_contacts_already_tried_is_skipped(first_pass, 
         return dataclasses.replace(first, success=False, stage_log=[{"stage": "x"}])
 
     monkeypatch.setattr(two_pass, "solve_warm", unsolved)
-    kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printed.append)
+    gaps_first = dataclasses.replace(settings, polish_first_reading="gaps")
+    kept = two_pass.second_pass(params, gaps_first, dataclasses.replace(first), printed.append)
     assert tried == ["gaps", "loads"]  # "wheel loads" reads the contacts of "gaps"
     assert any("wheel loads give the contacts already tried" in line for line in printed)
     assert kept.solved and kept.problem.settings.foot_clearance is None

@@ -155,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--samples", type=int, help="number of Sobol samples of the ranges")
     sweep.add_argument("--seed", type=int, default=0, help="the samples' seed")
     _repeatable(sweep, "--set", "sets", "KEY=VALUE", "a setting fixed for every point")
+    _repeatable(sweep, "--config", "config", "FILE", "settings file for every point (as solve's)")
     _objective_option(sweep)
     sweep.add_argument(
         "--continuation",
@@ -421,7 +422,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise ValueError(f"--time-limit must be positive, got {args.time_limit}")
     check_bits(args.start_grid)
-    fixed = parse_overrides(args.sets)
+    fixed = load_config_files(args.config)
+    fixed.update(parse_overrides(args.sets))
     if args.objective is not None:
         fixed["objective"] = args.objective
     space = build_space(args.manoeuvre, args.grid, args.ranges, args.samples, args.seed, fixed)

@@ -5,6 +5,8 @@ env:
   early_termination: true
   init_noise: 0.75
   obs_noise: 0.0
+  gains:
+    hinge_kd: 10.0
   landing_bonus: 10.0
 eval_env:
   reference_state_init: false

@@ -5,6 +5,9 @@ env:
   early_termination: true
   init_noise: 0.75
   obs_noise: 0.0
+  gains:
+    hinge_kd: 10.0
+  landing_bonus: 10.0
 eval_env:
   reference_state_init: false
 ppo:
@@ -32,3 +35,4 @@ run:
   norm_reward: true
   seed: 0
 manoeuvre: SO
+variant: landing-bonus
