@@ -70,6 +70,11 @@ FEET: tuple[str, ...] = ("back_foot", "front_foot")
 
 #: SkaterParams fields that may be zero (the others must be positive)
 ZERO_ALLOWED = ("tail_restitution", "truck_mass", "wheel_stiffness", "wheel_damping")
+#: the value of each parameter added after the first references were written,
+#: in a stored mapping that lacks it (``SkaterParams.from_dict``): before it
+#: existed, every file had it at this value (the wheels were rigid until
+#: their springs became the default, 2026-12-24)
+ABSENT_PARAMS = {"truck_mass": 0.0, "wheel_stiffness": 0.0, "wheel_damping": 0.0}
 
 
 def wheel_spring_force(params: SkaterParams, depth, rate):
@@ -257,12 +262,16 @@ class SkaterParams:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> SkaterParams:
-        """Build from a mapping; unknown keys are an error naming the key."""
+        """Build from a stored mapping (a reference's ``meta.params``); unknown
+        keys are an error naming the key. A key the mapping lacks takes the
+        value it had before the key existed (:data:`ABSENT_PARAMS`), not
+        today's default: a file written before the wheels had springs has
+        rigid wheels."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise KeyError(f"unknown SkaterParams key(s): {', '.join(unknown)}")
-        return cls(**{k: float(v) for k, v in values.items()})
+        return cls(**{k: float(v) for k, v in {**ABSENT_PARAMS, **values}.items()})
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:

@@ -62,3 +62,14 @@ def test_step_height_and_none_values_parse():
     _, s = build_settings("OD", {"step_height": "0.25", "min_wheel_height": "none"})
     assert s.step_height == 0.25 and s.min_wheel_height is None
     assert np.isclose(s.step_edge_x, 1.2)
+
+
+def test_a_stored_mapping_without_the_wheel_springs_reads_rigid_wheels():
+    """References written before ``wheel_stiffness`` existed have rigid wheels,
+    although the default board's wheels are springs now."""
+    stored = SkaterParams(wheel_stiffness=0.0, wheel_damping=0.0).to_dict()
+    del stored["wheel_stiffness"], stored["wheel_damping"]
+    old = SkaterParams.from_dict(stored)
+    assert not old.compliant_wheels and old.wheel_damping == 0.0
+    assert SkaterParams().compliant_wheels
+    assert SkaterParams.from_dict(SkaterParams().to_dict()) == SkaterParams()
