@@ -28,6 +28,8 @@ PREVIOUS_SO = (
 RIGID_REFERENCES = (
     Path(__file__).resolve().parents[1] / "training" / "references" / "shipped_until_2026-12-24"
 )
+#: rigid wheels, the paper's (model overrides; the default wheels are springs)
+RIGID_WHEELS = {"wheel_stiffness": 0.0, "wheel_damping": 0.0}
 #: OD without a pop: the authors' roll-off off the step (as ``--set`` values)
 ROLL_OFF = {"pop_node": "none", "peak_node": "none", "min_wheel_height": "none"}
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ollie_env.model import SkaterParams
+from tests.helpers import RIGID_WHEELS
 from trajopt.cli import main
 from trajopt.formulation.design import DESIGN_BOUNDS, BoardDesign, parse_design
 from trajopt.formulation.dynamics import eom_functions
@@ -13,7 +14,7 @@ from trajopt.formulation.impact import contact_rows
 from trajopt.formulation.problem import build_node_functions, transcribe
 from trajopt.formulation.settings import ProblemSettings
 
-P = SkaterParams(wheel_stiffness=0.0, wheel_damping=0.0)  # --design takes rigid wheels
+P = SkaterParams(**RIGID_WHEELS)  # --design takes rigid wheels
 Q = np.array([0.3, 0.15, 0.2, 0.25, 0.85, 0.05, 1.5, -0.2, 0.2, 0.3, 0.1])
 DQ = np.linspace(-1.0, 1.0, 11)
 

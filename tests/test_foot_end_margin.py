@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tests.helpers import RIGID_WHEELS
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.guess import initial_guess
@@ -35,8 +36,10 @@ def test_the_feet_keep_the_margin_from_their_ends_of_the_deck(margin):
 
 def test_a_designed_deck_length_moves_the_bound_with_the_deck():
     margin = 0.03
-    rigid = {"wheel_stiffness": 0.0, "wheel_damping": 0.0}  # --design takes rigid wheels
-    p, s = build_settings("SO", {"foot_end_margin": margin, "design": "deck_length", **rigid})
+    # --design takes rigid wheels
+    p, s = build_settings(
+        "SO", {"foot_end_margin": margin, "design": "deck_length", **RIGID_WHEELS}
+    )
     prob = transcribe(p, s)
     expr, lo, _ = _group(prob, "foot_within_deck")
     V = prob.variables

@@ -13,7 +13,7 @@ import pytest
 
 from ollie_env.metrics import grazing_contact_speed
 from ollie_env.reference import ReferenceMotion
-from tests.helpers import RIGID_REFERENCES
+from tests.helpers import RIGID_REFERENCES, RIGID_WHEELS
 from trajopt.formulation.objective import APPROACH_SMOOTHING, approach_speed, graze_term
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.settings import build_settings
@@ -72,7 +72,7 @@ def _resting_board(p, s):
 def test_an_unloaded_wheel_moving_into_the_ground_is_charged():
     weight, k, speed = 1e4, 5, 0.2
     # rigid wheels: compliant ones are charged for nothing (the next test but one)
-    p, s = build_settings("SO", {"graze_weight": weight, "wheel_stiffness": 0.0})
+    p, s = build_settings("SO", {"graze_weight": weight, **RIGID_WHEELS})
     prob, values = _resting_board(p, s)
     at_rest = _j_s(prob, values)
     # the board sinks at node k+1 with nothing loaded: both wheel points move

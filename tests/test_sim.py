@@ -8,11 +8,11 @@ from ollie_env.env import ENV_SIM_CONFIG
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
-from tests.helpers import RIGID_REFERENCES
+from tests.helpers import RIGID_REFERENCES, RIGID_WHEELS
 from trajopt.formulation.dynamics import forward_dynamics
 
 #: rigid wheels (compliant ones are tested in test_compliant_wheels.py)
-P = SkaterParams(wheel_stiffness=0.0, wheel_damping=0.0)
+P = SkaterParams(**RIGID_WHEELS)
 
 
 @pytest.fixture(scope="module")
