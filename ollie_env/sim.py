@@ -8,7 +8,8 @@ keeping the two links parallel. Contacts carry the optimiser's meaning:
 - wheels: frictionless and inelastic against the ground;
 - tail and nose (the deck's ends, small circles resting on the end points;
   the rest of the deck does not meet the ground, as in the model): elastic
-  (the model's restitution) and frictionless against the ground;
+  (the model's restitution) and frictionless against the ground, with no
+  push on an end that is already leaving it (one impulse per strike);
 - feet: frictional (the model's mu) and inelastic against the deck (points
   on a grip segment whose top surface is the deck line: they touch at the
   model's contact point, and a sticking foot pins it as the model's does),
@@ -44,10 +45,8 @@ from .chipmunk_fast import (
 from .ground import Ground
 from .model import BODY_NAMES, JOINT_DOFS, NQ, SkaterParams, wheel_spring_force
 from .sim_build import (
-    _DECK_TYPE,
     _GRIP,
     _GROUND,
-    _GROUND_TYPE,
     ACTUATOR_STIFFNESS,
     COLLISION_SLOP,
     SPATIAL_HASH_CELLS,
@@ -159,7 +158,7 @@ class OllieSim(SimBuilder):
         space.add(*self._bodies, *self._constraints)
         self._flush_and_park(space.step)
         space.add(*self._shapes)
-        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
+        self._handle_deck_contacts(space)
         self.space = space
 
     def _flush_and_park(self, step: Callable[[float], None]) -> None:
@@ -230,7 +229,7 @@ class OllieSim(SimBuilder):
         self._flush_and_park(lambda dt: c.cpSpaceStep(new, dt))
         for handle in self._shape_handles:
             c.cpSpaceAddShape(new, handle)
-        space.on_collision(_DECK_TYPE, _GROUND_TYPE, post_solve=self._record_deck_strike)
+        self._handle_deck_contacts(space)
 
     def set_body_state(
         self, pos: np.ndarray, angle: np.ndarray, vel: np.ndarray, omega: np.ndarray
@@ -455,12 +454,6 @@ class OllieSim(SimBuilder):
         self.time += duration
 
     # --------------------------------------------------------------- contacts
-    def _record_deck_strike(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
-        board = self.bodies["board"]
-        for point in arbiter.contact_point_set.points:
-            end = "tail" if board.world_to_local(point.point_a).x < 0 else "nose"
-            self.deck_strikes[end] = True
-
     def touching(self) -> dict[str, bool]:
         """Which contacts touch now: wheels and the deck on the ground, feet on the deck."""
         out = {}

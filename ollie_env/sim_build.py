@@ -30,6 +30,36 @@ ACTUATOR_STIFFNESS = 1e-8
 SPATIAL_HASH_CELLS = 20  # the hash table's size, when SimConfig asks for a spatial hash
 _GROUND, _BOARD, _FOOT, _GRIP = 0b0001, 0b0010, 0b0100, 0b1000
 _DECK_TYPE, _GROUND_TYPE = 1, 2  # pymunk collision types
+#: a deck end whose contact point leaves the ground faster than this [m/s]
+#: takes no contact impulse (see :func:`skip_leaving_deck_end`)
+DECK_LEAVING_SPEED = 0.01
+
+
+def skip_leaving_deck_end(arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+    """``pre_solve`` of the deck-end/ground contact: a deck end already leaving takes no impulse.
+
+    A rigid contact pushes only while its points approach or rest. When a tail
+    strike ends with the tail within Chipmunk's collision slop of the ground
+    (an accident of where the physics step ends), the contact survives into
+    the next physics step, and Chipmunk pushes the tail again although it is
+    already leaving at metres per second: a second strike, which the model
+    does not have (docs/physical_fidelity.md, "A strike that struck twice").
+
+    "Leaving" is measured along the ground segment's own outward normal (up on
+    the levels, towards the lower level on the step's face), not the
+    arbiter's, which turns over once a fast deck end's circle has sunk past
+    its centre.
+    """
+    deck, ground = arbiter.shapes
+    if deck.collision_type != _DECK_TYPE:
+        deck, ground = ground, deck
+    outward = -ground.normal  # pymunk's normal of a segment from a to b is (dy, -dx)/|.|
+    for point in arbiter.contact_point_set.points:
+        at = point.point_a
+        relative = deck.body.velocity_at_world_point(at) - ground.body.velocity_at_world_point(at)
+        if relative.dot(outward) > DECK_LEAVING_SPEED:
+            arbiter.process_collision = False
+            return
 
 
 class SimBuilder:
@@ -161,4 +191,19 @@ class SimBuilder:
         self._constraints += self.actuators
         self._actuator_handles = tuple(a._constraint for a in self.actuators)
 
-    # ------------------------------------------------------------------ state
+    # --------------------------------------------------------------- contacts
+    def _handle_deck_contacts(self, space: pymunk.Space) -> None:
+        """The deck-end/ground contact's callbacks in ``space`` (after every build or restart)."""
+        space.on_collision(
+            _DECK_TYPE,
+            _GROUND_TYPE,
+            pre_solve=skip_leaving_deck_end,
+            post_solve=self._record_deck_strike,
+        )
+
+    def _record_deck_strike(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        """``post_solve``: mark the deck end (tail or nose) that pushed on the ground."""
+        board = self.bodies["board"]
+        for point in arbiter.contact_point_set.points:
+            end = "tail" if board.world_to_local(point.point_a).x < 0 else "nose"
+            self.deck_strikes[end] = True

@@ -67,6 +67,24 @@ def test_od_has_no_strike_phase_and_holds_from_every_phase():
     assert all(r.row.meets_targets for r in rows), format_phase_rows(rows)
 
 
+@pytest.mark.parametrize("manoeuvre", ["SO", "RO", "OD", "OU"])
+def test_the_tail_strikes_once_from_every_node_around_the_strike(manoeuvre):
+    """A replay started next to the strike strikes in one control step, as the model does.
+
+    The shipped OD, replayed from the node before its strike, ended the strike
+    within the collision slop and Chipmunk pushed the leaving tail again in
+    the next step (a second strike), losing the board by 7 cm.
+    """
+    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+    strike = int(np.atleast_1d(ref["impact_nodes"])[0])
+    for start in range(strike - 3, strike + 1):
+        run = replay(ref, PHYSICS_RATE_GAINS, start=start)
+        struck = np.flatnonzero(run.tail_struck[: strike + 4])
+        assert len(struck) == 1, (start, struck)
+        if start == strike - 1:  # the check's "before strike" phase
+            assert evaluate(ref, run, "tracking", start=start).meets_targets
+
+
 def test_a_start_outside_the_reference_is_refused(so, capsys):
     with pytest.raises(ValueError, match="start must be a node"):
         replay(so, PHYSICS_RATE_GAINS, start=so.nodes)
