@@ -1,6 +1,9 @@
 """The pymunk simulator against the optimiser's model."""
 
+import types
+
 import numpy as np
+import pymunk
 import pytest
 
 from ollie_env import kinematics as kin
@@ -8,6 +11,7 @@ from ollie_env.env import ENV_SIM_CONFIG
 from ollie_env.model import BODY_NAMES, SkaterParams
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from ollie_env.sim import Ground, OllieSim, SimConfig
+from ollie_env.sim_build import _DECK_TYPE, _GROUND_TYPE, skip_leaving_deck_end
 from tests.helpers import RIGID_REFERENCES, RIGID_WHEELS
 from trajopt.formulation.dynamics import forward_dynamics
 
@@ -302,3 +306,39 @@ def test_contact_reach_of_the_slop_makes_every_zero_gap_contact_touch(manoeuvre)
     assert touching_share(0.0) < 0.6  # today's default: many closed contacts open
     with pytest.raises(ValueError, match="contact_reach"):
         SimConfig(contact_reach=-1e-4)
+
+
+class _Point:
+    def __init__(self, at):
+        self.point_a = self.point_b = at
+
+
+class _Arbiter:
+    """The parts of a pymunk arbiter that the deck-end callback reads."""
+
+    def __init__(self, shapes, at, normal):
+        self.shapes, self.normal = shapes, pymunk.Vec2d(*normal)
+        self.contact_point_set = types.SimpleNamespace(points=[_Point(at)])
+        self.process_collision = True
+
+
+@pytest.mark.parametrize("arbiter_normal", [(0.0, -1.0), (0.0, 1.0)])
+@pytest.mark.parametrize(
+    ("tail_vy", "skipped"), [(2.0, True), (0.02, True), (0.005, False), (-5.7, False)]
+)
+def test_a_deck_end_leaving_the_ground_takes_no_push(tail_vy, skipped, arbiter_normal):
+    """Judged along the ground's outward normal, whichever way the arbiter's points.
+
+    Chipmunk's normal turns over once a fast deck end sinks past its circle's
+    centre; an approaching tail read as leaving would fall through the ground.
+    """
+    sim = _board_only(0.0, 0.5)
+    deck, ground = sim.deck_ends[0], sim._shapes[0]
+    assert ground.collision_type == _GROUND_TYPE and deck.collision_type == _DECK_TYPE
+    board = sim.bodies["board"]
+    board.velocity, board.angular_velocity = (0.0, tail_vy), 0.0
+    at = board.local_to_world(deck.offset)
+    for shapes in ((deck, ground), (ground, deck)):
+        arbiter = _Arbiter(shapes, at, arbiter_normal)
+        skip_leaving_deck_end(arbiter, sim.space, None)
+        assert arbiter.process_collision is not skipped
