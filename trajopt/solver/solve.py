@@ -419,9 +419,10 @@ def solve_warm(
 
 
 #: Sketch variations tried in turn when a cold start does not solve: shifts of
-#: the sketch's flight peak in nodes. Deterministic: the same inputs always
-#: take the same path.
-RETRY_SHIFTS = (0, -3, 3)
+#: the sketch's flight peak in nodes, later before earlier (docs/formulation.md,
+#: "The retry ladder's order"). Deterministic: the same inputs always take the
+#: same path.
+RETRY_SHIFTS = (0, 3, -3)
 
 
 def solve_cold(
