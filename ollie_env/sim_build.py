@@ -42,8 +42,9 @@ def skip_leaving_deck_end(arbiter: pymunk.Arbiter, space: pymunk.Space, data) ->
     strike ends with the tail within Chipmunk's collision slop of the ground
     (an accident of where the physics step ends), the contact survives into
     the next physics step, and Chipmunk pushes the tail again although it is
-    already leaving at metres per second: a second strike, which the model
-    does not have (docs/physical_fidelity.md, "A strike that struck twice").
+    already leaving (at 0.9 m/s in the shipped OD): a second strike, which
+    the model does not have (docs/physical_fidelity.md, "A strike that
+    struck twice").
 
     "Leaving" is measured along the ground segment's own outward normal (up on
     the levels, towards the lower level on the step's face), not the
