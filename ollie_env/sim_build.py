@@ -55,10 +55,8 @@ def skip_leaving_deck_end(arbiter: pymunk.Arbiter, space: pymunk.Space, data) ->
     if deck.collision_type != _DECK_TYPE:
         deck, ground = ground, deck
     outward = -ground.normal  # pymunk's normal of a segment from a to b is (dy, -dx)/|.|
-    for point in arbiter.contact_point_set.points:
-        at = point.point_a
-        relative = deck.body.velocity_at_world_point(at) - ground.body.velocity_at_world_point(at)
-        if relative.dot(outward) > DECK_LEAVING_SPEED:
+    for point in arbiter.contact_point_set.points:  # the ground's body is static
+        if deck.body.velocity_at_world_point(point.point_a).dot(outward) > DECK_LEAVING_SPEED:
             arbiter.process_collision = False
             return
 
