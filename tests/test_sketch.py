@@ -8,8 +8,9 @@ import pytest
 
 from ollie_env import kinematics as kin
 from ollie_env.ground import Ground
+from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from trajopt.formulation.settings import build_settings
-from trajopt.solver.guess import board_sketch, landing_node
+from trajopt.solver.guess import board_sketch, initial_guess, landing_node, sketch_peak_node
 
 
 def wheel_gaps(manoeuvre: str, overrides: dict[str, str]) -> np.ndarray:
@@ -29,12 +30,13 @@ def wheel_gaps(manoeuvre: str, overrides: dict[str, str]) -> np.ndarray:
 @pytest.mark.parametrize(
     ("manoeuvre", "overrides"),
     [
-        # (the default OD, without a pop, drops the whole board once its centre
-        # passes the edge: its back wheel dips up to 15 mm into the step for four
-        # nodes; the shipped OD is solved from that sketch, so it stays as it is)
+        # (the authors' roll-off OD, without a pop, drops the whole board once
+        # its centre passes the edge: its back wheel dips up to 15 mm into the
+        # step for four nodes; configs/ollie_down_roll_off.toml)
         ("SO", {}),
         ("RO", {}),
         ("OU", {}),
+        ("OD", {}),
         ("OD", {"pop_node": "20", "peak_node": "37"}),
         ("OD", {"pop_node": "20", "peak_node": "33", "min_wheel_height": "0.1"}),
     ],
@@ -51,3 +53,57 @@ def test_a_popped_ollie_down_flies_over_the_top_and_lands_below():
     # airborne from just after the pop until the landing, down on both wheels after it
     assert gaps[settings.pop_node + 1 : land].min() > 0.0
     assert np.abs(gaps[land:]).max() < 1e-3
+
+
+def touchdown_node(manoeuvre: str) -> int:
+    """First node after the pop at which the shipped reference has both wheels
+    within 1 mm of the ground."""
+    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
+    gaps = ref.contact_gap[:, [ref.contact("back_wheel"), ref.contact("front_wheel")]]
+    _, settings = build_settings(manoeuvre)
+    after = np.arange(settings.nodes) > settings.pop_node + 5
+    return int(np.flatnonzero(after & (gaps.max(axis=1) < 1e-3))[0])
+
+
+@pytest.mark.parametrize(
+    ("manoeuvre", "overrides"),
+    [("SO", {}), ("RO", {}), ("OU", {}), ("OD", {"sketch_peak_shift": "3"})],
+)
+def test_the_sketch_lands_within_two_nodes_of_the_shipped_solution(manoeuvre, overrides):
+    _, settings = build_settings(manoeuvre, overrides)
+    assert abs(landing_node(settings) - touchdown_node(manoeuvre)) <= 2
+
+
+def test_ods_sketch_without_its_peak_shift_lands_as_if_on_level_ground():
+    # 2 peak - pop: six nodes before the shipped solution, whose board drops
+    # 0.36 m further, to the ground below the step
+    _, settings = build_settings("OD")
+    assert landing_node(settings) == 2 * settings.peak_node - settings.pop_node
+    assert touchdown_node("OD") - landing_node(settings) >= 5
+
+
+def test_the_sketch_peak_shift_moves_only_the_guess_as_the_ladder_would():
+    params, plain = build_settings("OD")
+    _, shifted = build_settings("OD", {"sketch_peak_shift": "3"})
+    assert plain.sketch_peak_shift == 0
+    assert sketch_peak_node(shifted) == sketch_peak_node(plain) + 3 == shifted.peak_node + 3
+    for seed in (None, 4):
+        a = initial_guess(params, shifted, seed=seed)
+        b = initial_guess(params, plain, seed=seed, shift=3)
+        assert all(np.array_equal(a[key], b[key]) for key in a)
+    assert not np.array_equal(
+        initial_guess(params, plain)["q"], initial_guess(params, shifted)["q"]
+    )
+
+
+def test_a_sketch_peak_shift_without_a_pop_is_refused():
+    with pytest.raises(ValueError, match="sketch_peak_shift needs a pop_node"):
+        build_settings(
+            "OD",
+            {
+                "pop_node": "none",
+                "peak_node": "none",
+                "min_wheel_height": "none",
+                "sketch_peak_shift": "3",
+            },
+        )

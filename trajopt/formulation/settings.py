@@ -50,6 +50,10 @@ class ProblemSettings:
     impact: str = "system"  # tail impact map: "system", "board" or "paper"
     pop_node: int | None = 20  # tail strikes between this node and the next
     peak_node: int | None = 33  # node where both wheels must clear min_wheel_height
+    #: nodes after peak_node at which the initial guess's sketch peaks (the
+    #: retry ladder's shifts add to it); the problem itself is unchanged. OD
+    #: solves at 3 on its first attempt (docs/formulation.md, "OD's sketch peak")
+    sketch_peak_shift: int = 0
     min_wheel_height: float | None = 0.5  # m above the ground beneath each wheel
     step_height: float = 0.0  # m; 0 means flat ground
     step_down: bool = True  # True: high ground before the edge (ollie down)
@@ -287,6 +291,8 @@ class ProblemSettings:
             )
         if self.min_wheel_height is not None and not 0 <= self.min_wheel_height <= 3:
             raise ValueError(f"min_wheel_height must lie in [0, 3] m, got {self.min_wheel_height}")
+        if self.sketch_peak_shift and self.pop_node is None:
+            raise ValueError("sketch_peak_shift needs a pop_node (a sketch with a peak)")
         for name in ("min_wheel_height", "rider_rise_min"):
             if getattr(self, name) is not None and self.peak_node is None:
                 raise ValueError(f"{name} needs a peak_node")

@@ -26,11 +26,12 @@ def _smooth(x: np.ndarray) -> np.ndarray:
 
 
 def sketch_peak_node(s: ProblemSettings, shift: int = 0) -> int | None:
-    """Node of the sketch's highest point (the problem's peak node, shifted)."""
+    """Node of the sketch's highest point: the problem's peak node, moved by
+    the settings' ``sketch_peak_shift`` and the retry ladder's ``shift``."""
     if s.pop_node is None:
         return None
     peak = s.peak_node if s.peak_node is not None else (s.pop_node + s.nodes) // 2
-    return int(np.clip(peak + shift, s.pop_node + 3, s.nodes - 8))
+    return int(np.clip(peak + s.sketch_peak_shift + shift, s.pop_node + 3, s.nodes - 8))
 
 
 def landing_node(s: ProblemSettings, shift: int = 0) -> int:
