@@ -264,3 +264,25 @@ def board_descent(ref: ReferenceMotion) -> dict[str, float]:
         "back_foot_load": float(loads[0]),
         "front_foot_load": float(loads[1]),
     }
+
+
+def step_corner_clearance(ref: ReferenceMotion) -> dict[str, float]:
+    """Closest approach [m] of each ground point (wheels' lowest points, tail,
+    nose; world frame) to the step's corner, over the straight chords between
+    nodes; ``{}`` on flat ground. A deck end that crosses the edge between two
+    nodes is checked against the ground under it at neither, and may pass the
+    corner by millimetres."""
+    settings = ref.meta.get("settings", {})
+    if not settings.get("step_height"):
+        return {}
+    top = settings["step_height"]  # the corner's height, world frame
+    corner = np.array([settings["step_edge_x"], top])
+    out = {}
+    for name in ("back_wheel", "front_wheel", "tail", "nose"):
+        points = ref["contact_point"][:, ref.contact(name)]
+        start, chord = points[:-1], points[1:] - points[:-1]
+        length2 = np.maximum((chord**2).sum(axis=1), 1e-18)
+        along = np.clip(((corner - start) * chord).sum(axis=1) / length2, 0.0, 1.0)
+        closest = start + along[:, None] * chord
+        out[name] = float(np.linalg.norm(closest - corner, axis=1).min())
+    return out

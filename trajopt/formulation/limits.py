@@ -1,6 +1,7 @@
 """Rows that bound how the rider moves: human limits (leg power, rate of
 force development, touchdown speed, the rider's rise, the feet's approach to
-the deck) and the legs' hard stops along each step's path.
+the deck), the legs' hard stops along each step's path, and the board's way
+past a step's corner.
 
 Each function adds its constraint rows to an
 :class:`~trajopt.formulation.ollie_problem.OllieProblem` being transcribed
@@ -105,3 +106,23 @@ def add_stop_path(prob: OllieProblem, q, dq_start, dt) -> None:
         return
     points = stop_path_points(q, dq_start, dt)
     prob.constraints.add("stop_path", points, 0.0, prob.params.leg_extension_max)
+
+
+def add_step_corner_clearance(prob: OllieProblem, gx, gy) -> None:
+    """Keep the board's ground points ``step_corner_clearance`` from the step's corner.
+
+    ``gx``, ``gy`` (4, N) are the world positions [m] of the wheels' lowest
+    points and the deck's ends (:func:`ollie_env.kinematics.ground_points`).
+    The transcription sees the ground under these points at the nodes only: a
+    deck end that passes the edge between two nodes is over the top at one
+    and over the ground below at the next, and may cross the corner by
+    millimetres there, where a simulator's tail catches on it. Each point
+    keeps the clearance from the corner (``step_edge_x``, the top's height) at
+    every node and at the midpoint of each step's chord.
+    """
+    s, C = prob.settings, prob.constraints
+    corner_x, corner_y = s.step_edge_x, max(s.ground_levels())
+    r2 = s.step_corner_clearance**2
+    mid_x, mid_y = (gx[:, :-1] + gx[:, 1:]) / 2, (gy[:, :-1] + gy[:, 1:]) / 2
+    for name, x, y in (("step_corner", gx, gy), ("step_corner_midpoint", mid_x, mid_y)):
+        C.at_least(name, ((x - corner_x) ** 2 + (y - corner_y) ** 2) / r2 - 1.0)

@@ -28,7 +28,12 @@ from trajopt.formulation import contacts
 from trajopt.formulation.design import MIN_OVERHANG, BoardDesign, design_inputs, parse_design
 from trajopt.formulation.dynamics import eom_functions, eom_state, mass_scale, step_velocity
 from trajopt.formulation.impact_nlp import add_impact
-from trajopt.formulation.limits import add_foot_approach, add_human_limits, add_stop_path
+from trajopt.formulation.limits import (
+    add_foot_approach,
+    add_human_limits,
+    add_step_corner_clearance,
+    add_stop_path,
+)
 from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.objective import add_objective
 from trajopt.formulation.ollie_problem import OllieProblem
@@ -221,6 +226,8 @@ def transcribe(
         C.equal("step_split", split)
         prob.products["step"] = ca.vertcat(*step_products)
         gap = gy - ground
+        if s.step_corner_clearance is not None:
+            add_step_corner_clearance(prob, gx, gy)
     else:
         gap = gy
 

@@ -58,6 +58,9 @@ class ProblemSettings:
     step_height: float = 0.0  # m; 0 means flat ground
     step_down: bool = True  # True: high ground before the edge (ollie down)
     step_edge_x: float = 1.2  # m
+    #: least distance [m] of the deck's ends and the wheels' lowest points from the
+    #: step's corner, at every node and every step's chord midpoint (None: no bound)
+    step_corner_clearance: float | None = None
     start_back_wheel_x: float = 0.0  # m
     initial_speed_max: float = 0.0  # m/s; 0: start at rest
     final_back_wheel_x_min: float | None = None  # m
@@ -117,18 +120,13 @@ class ProblemSettings:
     #: foot_approach_time [s] it may add its gap over that time (it slows as it nears)
     foot_approach_max: float | None = None
     foot_approach_time: float | None = None
-    #: nodes before pop_node whose back-wheel force the scheduled stages fix
-    #: at zero, under every schedule reading (0: the wheel is closed wherever
-    #: the guess has it on the ground). Once the back foot has left the tail,
-    #: the solutions put no load on the back wheel and the simulator's
-    #: spinning board lifts it; a schedule that keeps its gap closed there
-    #: makes the wheel ring unloaded (no effect without a pop_node)
+    #: nodes before pop_node whose back-wheel force the scheduled stages fix at zero,
+    #: under every schedule reading (0: closed where the guess has it on the ground): the
+    #: spinning board lifts the unloaded wheel, which a closed schedule makes ring
     back_wheel_open_before_pop: int = 0
-    #: nodes either side of pop_node ([pop_node - n, pop_node + n)) whose
-    #: front-foot force the scheduled stages fix at zero, under every
-    #: schedule reading (0: the foot follows the reading). The tail strike is
-    #: then the board's and tail's alone, with no foot resting on the deck
-    #: through it (no effect without a pop_node)
+    #: nodes either side of pop_node ([pop_node - n, pop_node + n)) whose front-foot force
+    #: the scheduled stages fix at zero, under every schedule reading (0: the foot follows
+    #: the reading): a strike of the board and tail alone, no foot resting through it
     front_foot_open_at_pop: int = 0
     #: least load [N] a foot must carry over the step into the tail strike to
     #: take part in its impact (None: any foot closed at the strike does); a
@@ -153,23 +151,20 @@ class ProblemSettings:
     #: the second pass starts with the smooth-friction stages; False: with the exact-friction
     #: stage, from the first pass's solution (complementary already), IPOPT warm-started
     polish_smooth: bool = True
-    #: the smooth-friction stages keep the tail strike's contact modes (the impact's
-    #: complementarity penalty); False, the default: they leave them free (faster and
-    #: lower-effort when True, but tracked less often: docs/benchmarks.md)
+    #: the smooth-friction stages keep the tail strike's contact modes (its complementarity
+    #: penalty); False: left free (True is faster, tracked less often: docs/benchmarks.md)
     smooth_impact_modes: bool = False
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
     #: is lower (optimised sequences more often, tracked worse: physical_fidelity.md, Harvesting)
     polish_harvest: bool = False
-    #: weight of J_S, each wheel's and foot's load times its normal velocity
-    #: squared at the end of the load's step, over time [per BW (m/s)^2 s].
-    #: Under the trapezoid rule a closed contact can ring (gap 0 at every node
-    #: while its normal velocity flips sign node to node), which J_S charges for
+    #: weight of J_S, each wheel's and foot's load times its normal velocity squared at the
+    #: end of the load's step, over time [per BW (m/s)^2 s]: under the trapezoid rule a
+    #: closed contact can ring (gap 0, its normal velocity flipping node to node)
     contact_rest_weight: float = 100.0
-    #: weight of J_S's graze term: a wheel or foot at a closed gap that ends
-    #: its step moving into its surface, its speed squared over time [per
-    #: (m/s)^2 s], loaded or not. An unloaded wheel that grazes the ground can
-    #: ring where the load term does not see it; a simulator's contact stops it
+    #: weight of J_S's graze term: a wheel or foot at a closed gap that ends its step moving
+    #: into its surface, loaded or not, its speed squared over time [per (m/s)^2 s]: an
+    #: unloaded wheel grazing the ground rings where the load term does not see it
     graze_weight: float = 0.0
     #: the gap [m] over which the graze term's weight, exp(-gap / graze_reach), falls off
     graze_reach: float = 0.001
@@ -293,6 +288,11 @@ class ProblemSettings:
             raise ValueError(f"min_wheel_height must lie in [0, 3] m, got {self.min_wheel_height}")
         if self.sketch_peak_shift and self.pop_node is None:
             raise ValueError("sketch_peak_shift needs a pop_node (a sketch with a peak)")
+        corner = self.step_corner_clearance
+        if corner is not None and not (self.has_step and self.pop_node is not None and corner > 0):
+            raise ValueError(
+                f"step_corner_clearance must be > 0 m, on a step, with a pop_node; got {corner}"
+            )
         for name in ("min_wheel_height", "rider_rise_min"):
             if getattr(self, name) is not None and self.peak_node is None:
                 raise ValueError(f"{name} needs a peak_node")
