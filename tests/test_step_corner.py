@@ -4,8 +4,8 @@ step's corner between nodes, where the transcription sees no ground.
 A popped OD's tail passes the edge between two nodes, over the top at one
 and over the ground below at the next; without the bound it may cross the
 corner by a centimetre or less, and a replay that runs a centimetre low
-catches the tail on it (docs/physical_fidelity.md, "The tail over the step's
-corner").
+catches the tail on it (docs/physical_fidelity.md, "Another machine, OD's
+sketch and its step's corner").
 """
 
 from __future__ import annotations
@@ -63,8 +63,8 @@ def test_the_bound_needs_a_step_and_a_pop():
 
 def test_the_shipped_od_passes_the_corner_by_centimetres():
     # solved without the bound: its tail passes the corner between nodes 41
-    # and 42, 1.6 cm from it; the replays that start next to the strike run
-    # about a centimetre lower there (docs/physical_fidelity.md)
+    # and 42, 1.6 cm from it (the solutions whose replays catch it: 1.4 cm
+    # and closer, docs/physical_fidelity.md)
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
     assert ref.meta["settings"].get("step_corner_clearance") is None
     clearance = step_corner_clearance(ref)
