@@ -22,6 +22,7 @@ from trajopt.solver.stages import (
     UNSCHEDULED_STAGES,
     stage_mode,
 )
+from trajopt.solver.warm_start import guess_from_reference
 
 
 def _guess_with_loads(manoeuvre: str, **overrides):
@@ -112,10 +113,21 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
 
     monkeypatch.setattr(two_pass, "solve_warm", unsolved)
     kept = two_pass.second_pass(params, settings, dataclasses.replace(first), printer=None)
-    assert readings == ["loads", "gaps", "wheel loads"]  # every reading tried in turn
+    # every reading tried in turn, but one that schedules the contacts of one
+    # already tried (which readings coincide depends on the first pass's
+    # solution, and so on the machine's round-off)
+    polished = dataclasses.replace(settings, foot_clearance=settings.polish_foot_clearance)
+    guess = guess_from_reference(solution_reference(params, settings, first), params, polished)
+    distinct, schedules = [], []
+    for reading in two_pass.reading_order(settings):
+        schedule = schedule_from_guess(params, polished, guess, reading)
+        if not any(schedule.same_as(other) for other in schedules):
+            distinct.append(reading)
+            schedules.append(schedule)
+    assert readings == distinct and readings[0] == "loads" and len(readings) >= 2
     assert kept.solved and kept.problem.settings.foot_clearance is None
     assert kept.contact_sequence == first.contact_sequence
-    assert [e.get("pass") for e in kept.stage_log].count(2) == 3
+    assert [e.get("pass") for e in kept.stage_log].count(2) == len(distinct)
 
 
 def test_the_first_reading_is_the_settings_and_a_solved_one_ends_the_search(
@@ -206,7 +218,10 @@ def test_one_pass_when_the_setting_is_off(first_pass):
 
 def test_a_first_pass_cut_short_and_resumed_is_the_full_first_pass(first_pass):
     params, settings, full = first_pass
-    assert len(full.stage_log) == len(DEFAULT_STAGES)  # its unscheduled stages ran
+    # its unscheduled stages ran (the second is skipped when the first solves,
+    # which depends on the machine's round-off)
+    ran = [entry["scheduled"] for entry in full.stage_log]
+    assert ran[: len(SCHEDULED_STAGES)] == [True] * len(SCHEDULED_STAGES) and not all(ran)
     cut = solve_cold(params, settings, printer=None, stages=SCHEDULED_STAGES)
     assert [e["scheduled"] for e in cut.stage_log] == [True] * len(SCHEDULED_STAGES)
     assert cut.contact_sequence == "from the sketch (scheduled stages only)"
