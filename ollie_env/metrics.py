@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .ground import Ground
 from .reference import ReferenceMotion
 
 CONTACT_TOL = 1e-3  # m: a gap below this counts as touching
@@ -272,11 +273,10 @@ def step_corner_clearance(ref: ReferenceMotion) -> dict[str, float]:
     nodes; ``{}`` on flat ground. A deck end that crosses the edge between two
     nodes is checked against the ground under it at neither, and may pass the
     corner by millimetres."""
-    settings = ref.meta.get("settings", {})
-    if not settings.get("step_height"):
+    ground = Ground.from_settings(ref.meta.get("settings", {}))
+    if ground.height <= 0:
         return {}
-    top = settings["step_height"]  # the corner's height, world frame
-    corner = np.array([settings["step_edge_x"], top])
+    corner = np.array([ground.edge_x, ground.height])  # the top's edge, world frame
     out = {}
     for name in ("back_wheel", "front_wheel", "tail", "nose"):
         points = ref["contact_point"][:, ref.contact(name)]

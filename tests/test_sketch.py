@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ollie_env import kinematics as kin
+from ollie_env import metrics
 from ollie_env.ground import Ground
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
 from trajopt.formulation.settings import build_settings
@@ -58,11 +59,10 @@ def test_a_popped_ollie_down_flies_over_the_top_and_lands_below():
 def touchdown_node(manoeuvre: str) -> int:
     """First node after the pop at which the shipped reference has both wheels
     within 1 mm of the ground."""
-    ref = ReferenceMotion.load(shipped_reference_path(manoeuvre))
-    gaps = ref.contact_gap[:, [ref.contact("back_wheel"), ref.contact("front_wheel")]]
+    gaps = metrics.wheel_gaps(ReferenceMotion.load(shipped_reference_path(manoeuvre)))
     _, settings = build_settings(manoeuvre)
     after = np.arange(settings.nodes) > settings.pop_node + 5
-    return int(np.flatnonzero(after & (gaps.max(axis=1) < 1e-3))[0])
+    return int(np.flatnonzero(after & (gaps.max(axis=1) < metrics.CONTACT_TOL))[0])
 
 
 @pytest.mark.parametrize(

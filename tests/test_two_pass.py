@@ -22,7 +22,6 @@ from trajopt.solver.stages import (
     UNSCHEDULED_STAGES,
     stage_mode,
 )
-from trajopt.solver.warm_start import guess_from_reference
 
 
 def _guess_with_loads(manoeuvre: str, **overrides):
@@ -116,14 +115,8 @@ def test_a_second_pass_that_does_not_solve_leaves_the_first(first_pass, monkeypa
     # every reading tried in turn, but one that schedules the contacts of one
     # already tried (which readings coincide depends on the first pass's
     # solution, and so on the machine's round-off)
-    polished = dataclasses.replace(settings, foot_clearance=settings.polish_foot_clearance)
-    guess = guess_from_reference(solution_reference(params, settings, first), params, polished)
-    distinct, schedules = [], []
-    for reading in two_pass.reading_order(settings):
-        schedule = schedule_from_guess(params, polished, guess, reading)
-        if not any(schedule.same_as(other) for other in schedules):
-            distinct.append(reading)
-            schedules.append(schedule)
+    first_ref = solution_reference(params, settings, first)
+    distinct = list(two_pass.distinct_readings(params, settings, first_ref))
     assert readings == distinct and readings[0] == "loads" and len(readings) >= 2
     assert kept.solved and kept.problem.settings.foot_clearance is None
     assert kept.contact_sequence == first.contact_sequence

@@ -16,7 +16,7 @@ pass finishes its unscheduled stages and the second is tried again
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from ollie_env.model import SkaterParams
 from ollie_env.reference import ReferenceMotion
@@ -65,17 +65,7 @@ def second_pass(
     log = [{"pass": 1, **entry} for entry in result.stage_log]
     wall, iterations = result.wall_time, result.iterations
     second = result
-    guess = guess_from_reference(first, params, polished)  # the guess solve_warm makes
-    tried: list[ContactSchedule] = []
-    for reading in reading_order(settings):
-        # a reading that schedules the contacts of one already tried poses the same
-        # problem from the same start: solved again, it would fail the same way
-        schedule = schedule_from_guess(params, polished, guess, reading)
-        if any(schedule.same_as(other) for other in tried):
-            if printer:
-                printer(f"second pass: the {reading} give the contacts already tried; skipped")
-            continue
-        tried.append(schedule)
+    for reading in distinct_readings(params, settings, first, printer):
         if printer:
             printer(f"second pass: foot_clearance {clearance:g} m, contacts read off the {reading}")
         second = solve_warm(
@@ -104,6 +94,32 @@ def second_pass_stages(settings: ProblemSettings) -> tuple[Stage, ...]:
     """The second pass's stages: every stage, or under ``settings.polish_smooth``
     false the exact-friction stage (warm-started) and the unscheduled ones."""
     return DEFAULT_STAGES if settings.polish_smooth else COULOMB_FIRST_STAGES
+
+
+def distinct_readings(
+    params: SkaterParams,
+    settings: ProblemSettings,
+    first: ReferenceMotion,
+    printer: Printer = None,
+) -> Iterator[str]:
+    """The readings the second pass solves, in :func:`reading_order`, read off
+    the first pass's solution ``first`` under ``polish_foot_clearance``.
+
+    A reading that schedules the contacts of one already given poses the same
+    problem from the same start (solved again, it would fail the same way):
+    it is skipped, with a line to ``printer``.
+    """
+    polished = dataclasses.replace(settings, foot_clearance=settings.polish_foot_clearance)
+    guess = guess_from_reference(first, params, polished)  # the guess solve_warm makes
+    tried: list[ContactSchedule] = []
+    for reading in reading_order(settings):
+        schedule = schedule_from_guess(params, polished, guess, reading)
+        if any(schedule.same_as(other) for other in tried):
+            if printer:
+                printer(f"second pass: the {reading} give the contacts already tried; skipped")
+            continue
+        tried.append(schedule)
+        yield reading
 
 
 def reading_order(settings: ProblemSettings) -> tuple[str, ...]:
