@@ -16,9 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ollie_env.atomic import write_text_atomic
 from ollie_env.metrics import board_descent, gravity, peak_grf_bw
-from ollie_env.reference import ReferenceError, ReferenceMotion
+from ollie_env.reference import ReferenceMotion
+from trajopt.outputs.files import emit_table
 
 HEADER = (
     "| reference | peak [m] | peak to touchdown [s] | free fall [s] | board's vertical speed, "
@@ -44,17 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("references", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, help="Markdown file to write (default: print)")
     args = ap.parse_args(argv)
-    try:
-        table = HEADER + "".join(row(p) for p in args.references)
-    except (OSError, ReferenceError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if args.out is None:
-        print(table, end="")
-    else:
-        write_text_atomic(args.out, table)
-        print(f"wrote {args.out}")
-    return 0
+    return emit_table(lambda: HEADER + "".join(row(p) for p in args.references), args.out)
 
 
 if __name__ == "__main__":

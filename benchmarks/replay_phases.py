@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ollie_env.atomic import write_text_atomic
-from ollie_env.reference import ReferenceError, ReferenceMotion
+from ollie_env.reference import ReferenceMotion
+from trajopt.outputs.files import emit_table
 from trajopt.outputs.replay_phases import PhaseRow, phase_replays
 
 PHASES = ("start", "wheel lifts", "before strike", "after strike", "peak", "before touchdown")
@@ -102,17 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, help="Markdown file to write (default: print)")
     args, rest = ap.parse_known_args(argv)
-    try:
-        text = table(parse_groups(rest))
-    except (OSError, ReferenceError, ValueError, KeyError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if args.out is None:
-        print(text, end="")
-    else:
-        write_text_atomic(args.out, text)
-        print(f"wrote {args.out}")
-    return 0
+    return emit_table(lambda: table(parse_groups(rest)), args.out)
 
 
 if __name__ == "__main__":

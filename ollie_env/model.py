@@ -101,6 +101,33 @@ def mean_wheel_spring_force(params: SkaterParams, depth, depth_next, rate):
     ) / 2
 
 
+#: [m] keeps the path mean's depth defined (0/0) where a wheel touches the ground
+#: at both ends of a step with no depth; it shifts a resting wheel's force by 1e-4
+PATH_DEPTH_EPS = 1e-6
+
+
+def path_mean_wheel_spring_force(params: SkaterParams, depth, depth_next, above, above_next, dt):
+    """The spring force [N] over a step, averaged along the wheel's path.
+
+    The wheel's height above the ground is taken to move in a straight line
+    over the step from ``above - depth`` to ``above_next - depth_next`` [m]
+    (each node has a ``depth`` below the ground or a height ``above`` it, the
+    other 0; ``dt`` [s] is the step). The spring pushes only over the part of
+    the step the wheel spends below the ground, at the path's constant rate:
+    the mean depth is ``(d0 + d1)^2 / (2 (d0 + d1 + a0 + a1))``, which is
+    ``(d0 + d1) / 2`` when the wheel is down at both ends and, for a wheel that
+    touches inside the step, its final depth times half the share of the step
+    it spends down. The mean of the law at the two ends
+    (:func:`mean_wheel_spring_force`) counts the whole step from the touch:
+    it gives a landing wheel up to twice the impulse the simulator's spring
+    gives it. Plain arithmetic, for floats and CasADi symbols alike.
+    """
+    total = depth + depth_next
+    mean_depth = total * total / (2 * (total + above + above_next) + PATH_DEPTH_EPS)
+    rate = (depth_next - above_next - depth + above) / dt
+    return params.wheel_stiffness * mean_depth * (1 + params.wheel_damping * rate)
+
+
 @dataclass(frozen=True)
 class SkaterParams:
     """Primary physical quantities of the skateboard and rider (SI units).

@@ -22,6 +22,7 @@ from ollie_env.model import (
     U_IS_FORCE,
     SkaterParams,
     mean_wheel_spring_force,
+    path_mean_wheel_spring_force,
     wheel_spring_force,
 )
 from trajopt.formulation import contacts
@@ -334,11 +335,20 @@ def _compliant_wheels(prob: OllieProblem, wheel, depth, gap, dt_node) -> ca.MX:
     the depth's rate over the step (the trapezoidal rule): the force the
     simulator's spring gives over the step when the depth changes steadily.
     The law at the step's end alone (implicit) would overstate a compressing
-    spring's force by its change over the step, 30 % at a landing.
+    spring's force by its change over the step, 30 % at a landing. Under
+    ``wheel_step_law = "path"`` the force is the law's mean along the wheel's
+    straight path over the step
+    (:func:`ollie_env.model.path_mean_wheel_spring_force`): a wheel that
+    touches inside a step pushes from the touch on, as the simulator's does.
     """
     p, C = prob.params, prob.constraints
-    depth_next = _next(depth)
-    rate = (depth_next - depth) / ca.repmat(dt_node, 2, 1)
+    depth_next, dt = _next(depth), ca.repmat(dt_node, 2, 1)
+    if prob.settings.wheel_step_law == "path":  # from the touch on (see the law)
+        above = depth + gap  # the wheel's height over the ground, 0 where it is down
+        mean = path_mean_wheel_spring_force(p, depth, depth_next, above, _next(above), dt)
+        C.equal("wheel_law", wheel - mean / prob.bw)  # wheel >= 0: it never pulls
+        return depth * above
+    rate = (depth_next - depth) / dt
     mean = mean_wheel_spring_force(p, depth, depth_next, rate)
     C.equal("wheel_law", wheel - mean / prob.bw)
     # the law stays non-negative: a wheel leaving the ground is not pulled back

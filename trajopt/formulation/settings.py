@@ -32,6 +32,11 @@ OBJECTIVES = ("effort", "height")
 POSITION_RULES = ("euler", "trapezoid")
 #: where a node's equations of motion are evaluated (ProblemSettings.eom_point)
 EOM_POINTS = ("start", "midpoint")
+#: settings that must be positive numbers
+POSITIVE_SETTINGS = ("master_step", "step_factor_min", "speed_max", "spin_max")
+POSITIVE_SETTINGS += ("contact_force_max_bw", "feet_final", "foot_touch_load")
+#: how a step's compliant-wheel force is averaged (ProblemSettings.wheel_step_law)
+WHEEL_STEP_LAWS = ("ends", "path")
 #: how a contact schedule is read off a guess (trajopt.formulation.schedule)
 SCHEDULE_READINGS = ("gaps", "wheel loads", "loads")
 
@@ -90,6 +95,8 @@ class ProblemSettings:
     #: positions, the implicit midpoint rule, second order, the default;
     #: docs/physical_fidelity.md). The paper's impact map needs "start"
     eom_point: str = "midpoint"
+    #: a compliant wheel's step force: the law's mean at the step's "ends" or along its "path"
+    wheel_step_law: str = "ends"
     #: keep each step's whole path of the legs' extensions inside their hard
     #: stops, not only its ends (trapezoidal rule: a Bernstein bound on the
     #: step's parabola; trajopt.formulation.limits.add_stop_path)
@@ -187,6 +194,7 @@ class ProblemSettings:
             ("impact", IMPACT_MAPS),
             ("position_rule", POSITION_RULES),
             ("eom_point", EOM_POINTS),
+            ("wheel_step_law", WHEEL_STEP_LAWS),
             ("objective", OBJECTIVES),
             ("polish_first_reading", SCHEDULE_READINGS),
         ):
@@ -204,14 +212,7 @@ class ProblemSettings:
             raise ValueError(f"master_step must lie in (0, 0.05] s, got {self.master_step}")
         if not self.step_factor_max <= 3.0:
             raise ValueError(f"step_factor_max must be at most 3, got {self.step_factor_max}")
-        for name in (
-            "master_step",
-            "step_factor_min",
-            "speed_max",
-            "spin_max",
-            "contact_force_max_bw",
-            "feet_final",
-        ):
+        for name in POSITIVE_SETTINGS:
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         for name, unit in (
@@ -239,8 +240,6 @@ class ProblemSettings:
             )
         if not (math.isfinite(self.graze_reach) and self.graze_reach > 0):
             raise ValueError(f"graze_reach must be a positive distance [m], got {self.graze_reach}")
-        if not self.foot_touch_load > 0:
-            raise ValueError(f"foot_touch_load must be positive [N], got {self.foot_touch_load}")
         if not self.step_factor_min <= self.step_factor_max:
             raise ValueError("step_factor_min must not exceed step_factor_max")
         for name in (

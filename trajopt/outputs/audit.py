@@ -14,7 +14,12 @@ import numpy as np
 
 from ollie_env import kinematics as kin
 from ollie_env import metrics
-from ollie_env.model import BODY_NAMES, SkaterParams, mean_wheel_spring_force
+from ollie_env.model import (
+    BODY_NAMES,
+    SkaterParams,
+    mean_wheel_spring_force,
+    path_mean_wheel_spring_force,
+)
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
 from trajopt.formulation.dynamics import eom_functions, eom_state, step_velocity
@@ -160,7 +165,8 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     gap_next = np.vstack([gaps[1:, gap_idx], gaps[-1:, gap_idx]])
     law = 0.0
     if p.compliant_wheels:  # the wheels obey their spring law instead
-        law = _wheel_law_error(p, wheels, gaps[:, wheel_idx], t)
+        step_law = ref.meta.get("settings", {}).get("wheel_step_law", "ends")
+        law = _wheel_law_error(p, wheels, gaps[:, wheel_idx], t, step_law)
         gap_next[:, :2] = 0.0
     comp = np.abs(normals_bw * gap_next).max()
     mu = p.foot_friction
@@ -185,14 +191,21 @@ def audit(ref: ReferenceMotion, params: SkaterParams | None = None) -> AuditResu
     return AuditResult(errors)
 
 
-def _wheel_law_error(p: SkaterParams, forces: np.ndarray, gaps: np.ndarray, t: np.ndarray) -> float:
+def _wheel_law_error(
+    p: SkaterParams, forces: np.ndarray, gaps: np.ndarray, t: np.ndarray, step_law: str = "ends"
+) -> float:
     """Largest departure [BW] of compliant wheels' forces (N, 2) from their
-    law: the mean of the spring force at each step's two ends (the
-    transcription's rule, ``trajopt.formulation.problem``), depth ``-gap``."""
-    depth = np.maximum(-gaps, 0.0)
+    law, the transcription's rule (``trajopt.formulation.problem``) that the
+    file's ``wheel_step_law`` names: the mean of the spring force at each
+    step's two ends, or along the wheel's path over it; depth ``-gap``."""
+    depth, above = np.maximum(-gaps, 0.0), np.maximum(gaps, 0.0)
     depth_next = np.vstack([depth[1:], depth[-1:]])
     dt = np.append(np.diff(t), t[-1] - t[-2])[:, None]
-    law = mean_wheel_spring_force(p, depth, depth_next, (depth_next - depth) / dt)
+    if step_law == "path":
+        above_next = np.vstack([above[1:], above[-1:]])
+        law = path_mean_wheel_spring_force(p, depth, depth_next, above, above_next, dt)
+    else:
+        law = mean_wheel_spring_force(p, depth, depth_next, (depth_next - depth) / dt)
     return float(np.abs(forces - law).max() / p.body_weight)
 
 
