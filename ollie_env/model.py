@@ -118,9 +118,9 @@ def path_mean_wheel_spring_force(params: SkaterParams, depth, depth_next, above,
     ``(d0 + d1) / 2`` when the wheel is down at both ends and, for a wheel that
     touches inside the step, its final depth times half the share of the step
     it spends down. The mean of the law at the two ends
-    (:func:`mean_wheel_spring_force`) counts the whole step from the touch:
-    it gives a landing wheel up to twice the impulse the simulator's spring
-    gives it. Plain arithmetic, for floats and CasADi symbols alike.
+    (:func:`mean_wheel_spring_force`) counts the whole step from the touch,
+    at the depth's rate rather than the wheel's speed. Plain arithmetic, for
+    floats and CasADi symbols alike.
     """
     total = depth + depth_next
     mean_depth = total * total / (2 * (total + above + above_next) + PATH_DEPTH_EPS)
