@@ -47,7 +47,7 @@ class LandingStep:
     path_force: tuple[float, float]  # the law's mean along the wheels' paths [N]
     touch_ms: dict[str, float]  # first touch in the simulator, per wheel and foot (nan: none)
     board_vy_start: float  # m/s, the file's
-    board_vy_least: float  # the simulator's slowest descent inside the step [m/s]
+    board_vy_least: float  # the simulator's, nearest zero inside the step [m/s]
     board_vy_end: float  # the simulator's, at the step's end [m/s]
     board_vy_file: float  # the file's, at the next node [m/s]
 
