@@ -26,7 +26,7 @@ import numpy as np
 
 from ollie_env.ground import Ground
 from ollie_env.metrics import wheel_gaps
-from ollie_env.model import SkaterParams, path_mean_wheel_spring_force
+from ollie_env.model import SkaterParams, path_mean_wheel_spring_force_from_heights
 from ollie_env.reference import ReferenceMotion
 from ollie_env.replay import one_step_defects
 from ollie_env.sim import OllieSim, SimConfig
@@ -62,15 +62,17 @@ def landing_nodes(ref: ReferenceMotion) -> list[int]:
     return nodes
 
 
-def landing_step(ref: ReferenceMotion, k: int, slices: int = 24) -> LandingStep:
-    """Measure ``ref``'s step from node ``k`` (see the module's docstring)."""
+def landing_step(
+    ref: ReferenceMotion, k: int, slices: int = 24, defects: np.ndarray | None = None
+) -> LandingStep:
+    """Measure ``ref``'s step from node ``k`` (see the module's docstring);
+    ``defects``: the file's one-step defects, where the caller has them."""
     p = SkaterParams.from_dict(ref.meta["params"])
     if not p.compliant_wheels:
         raise ValueError("the wheels are rigid: no spring law to compare with")
     dt = float(ref["t"][k + 1] - ref["t"][k])
-    gaps = wheel_gaps(ref)[k : k + 2]
-    depth, above = np.maximum(-gaps, 0.0), np.maximum(gaps, 0.0)
-    path = path_mean_wheel_spring_force(p, depth[0], depth[1], above[0], above[1], dt)
+    gaps = wheel_gaps(ref)
+    path = path_mean_wheel_spring_force_from_heights(p, gaps[k], gaps[k + 1], dt)
     forces = ref["contact_force"][k][[ref.contact(w) for w in WHEELS], 1]
     sim = OllieSim(p, Ground.from_settings(ref.meta.get("settings", {})), SimConfig())
     sim.restart()
@@ -88,7 +90,7 @@ def landing_step(ref: ReferenceMotion, k: int, slices: int = 24) -> LandingStep:
     return LandingStep(
         node=k,
         step_ms=1000 * dt,
-        defect=float(one_step_defects(ref)[k]),
+        defect=float((one_step_defects(ref) if defects is None else defects)[k]),
         file_force=tuple(float(f) for f in forces),
         path_force=tuple(float(f) for f in path),
         touch_ms=touch,
@@ -120,8 +122,9 @@ def table(paths: list[Path], slices: int) -> str:
     text = head + "|---" * 6 + "|\n"
     for path in paths:
         ref = ReferenceMotion.load(path)
+        defects = one_step_defects(ref)  # a simulator step from every node: once per file
         for k in landing_nodes(ref):
-            text += _row(path, landing_step(ref, k, slices)) + "\n"
+            text += _row(path, landing_step(ref, k, slices, defects)) + "\n"
     return text + (
         f"\nThe simulator restarts from the file's state at the step's first node and steps "
         f"through it in {slices} equal parts with the file's efforts; 'slowest' is the board's "

@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 #: Generalised coordinates (paper eq. 1). Board pose, pelvis pose, torso angle
 #: relative to the pelvis line, back hip angle, back leg extension, front hip
 #: angle, front leg extension.
@@ -126,6 +128,19 @@ def path_mean_wheel_spring_force(params: SkaterParams, depth, depth_next, above,
     mean_depth = total * total / (2 * (total + above + above_next) + PATH_DEPTH_EPS)
     rate = (depth_next - above_next - depth + above) / dt
     return params.wheel_stiffness * mean_depth * (1 + params.wheel_damping * rate)
+
+
+def path_mean_wheel_spring_force_from_heights(params: SkaterParams, height, height_next, dt):
+    """:func:`path_mean_wheel_spring_force` from the wheel's signed heights over the
+    ground [m] at the step's two ends (negative: its depth), as a file stores them."""
+    return path_mean_wheel_spring_force(
+        params,
+        np.maximum(-height, 0.0),
+        np.maximum(-height_next, 0.0),
+        np.maximum(height, 0.0),
+        np.maximum(height_next, 0.0),
+        dt,
+    )
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from ollie_env.model import (
     BODY_NAMES,
     SkaterParams,
     mean_wheel_spring_force,
-    path_mean_wheel_spring_force,
+    path_mean_wheel_spring_force_from_heights,
 )
 from ollie_env.reference import ReferenceMotion
 from trajopt.formulation import contacts
@@ -198,13 +198,13 @@ def _wheel_law_error(
     law, the transcription's rule (``trajopt.formulation.problem``) that the
     file's ``wheel_step_law`` names: the mean of the spring force at each
     step's two ends, or along the wheel's path over it; depth ``-gap``."""
-    depth, above = np.maximum(-gaps, 0.0), np.maximum(gaps, 0.0)
-    depth_next = np.vstack([depth[1:], depth[-1:]])
     dt = np.append(np.diff(t), t[-1] - t[-2])[:, None]
     if step_law == "path":
-        above_next = np.vstack([above[1:], above[-1:]])
-        law = path_mean_wheel_spring_force(p, depth, depth_next, above, above_next, dt)
+        gaps_next = np.vstack([gaps[1:], gaps[-1:]])
+        law = path_mean_wheel_spring_force_from_heights(p, gaps, gaps_next, dt)
     else:
+        depth = np.maximum(-gaps, 0.0)
+        depth_next = np.vstack([depth[1:], depth[-1:]])
         law = mean_wheel_spring_force(p, depth, depth_next, (depth_next - depth) / dt)
     return float(np.abs(forces - law).max() / p.body_weight)
 
