@@ -9,6 +9,8 @@ perturbations of it are what the benchmark uses to test robustness.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ollie_env import kinematics as kin
@@ -34,11 +36,30 @@ def sketch_peak_node(s: ProblemSettings, shift: int = 0) -> int | None:
     return int(np.clip(peak + s.sketch_peak_shift + shift, s.pop_node + 3, s.nodes - 8))
 
 
+def earliest_landing_node(s: ProblemSettings) -> int:
+    """First node at which the wheels can be back on the ground without
+    descending faster than ``wheel_descent_max`` at the nominal step.
+
+    At ``peak_node`` each wheel is at least ``min_wheel_height`` above the
+    ground beneath it; an ollie down may land 0.36 m lower still. A sketch
+    that lands earlier gives the scheduled stages a contact schedule that no
+    trajectory within the bounds can keep (0 when nothing bounds it).
+    """
+    if s.wheel_descent_max is None or s.peak_node is None or s.min_wheel_height is None:
+        return 0
+    h_before, h_after = s.ground_levels()
+    drop = s.min_wheel_height + max(h_before - h_after, 0.0)  # [m]
+    steps = math.ceil(drop / (s.wheel_descent_max * s.master_step) - 1e-9)
+    return s.peak_node + steps
+
+
 def landing_node(s: ProblemSettings, shift: int = 0) -> int:
-    """Node at which the sketch puts the board back on the ground."""
+    """Node at which the sketch puts the board back on the ground: as long
+    after the sketch's peak as the pop is before it, and no earlier than the
+    descent bound allows (:func:`earliest_landing_node`)."""
     peak = sketch_peak_node(s, shift)
     if peak is not None:
-        return min(s.nodes - 6, 2 * peak - s.pop_node)
+        return min(s.nodes - 6, max(2 * peak - s.pop_node, earliest_landing_node(s)))
     return int(0.75 * (s.nodes - 1)) + shift
 
 
