@@ -83,9 +83,7 @@ def test_the_sketch_lands_within_two_nodes_of_the_shipped_solution(manoeuvre, ov
 
 @pytest.mark.parametrize("manoeuvre", ["SO", "RO", "OD", "OU"])
 @pytest.mark.parametrize("shift", RETRY_SHIFTS)
-def test_every_sketch_of_the_retry_ladder_lands_late_enough_for_the_descent_bound(
-    manoeuvre, shift
-):
+def test_every_sketch_of_the_retry_ladder_lands_late_enough_for_the_descent_bound(manoeuvre, shift):
     # from min_wheel_height at peak_node (and, for OD, the step's 0.36 m
     # further) down to the ground, at most wheel_descent_max per nominal step
     _, s = build_settings(manoeuvre)
