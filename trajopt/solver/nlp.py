@@ -27,13 +27,14 @@ class Progress(ca.Callback):
     every ``every`` iterations (with a printer), and stops IPOPT once J_P exceeds
     ``abort_jp``.
 
-    Where J_P is watched (``abort_jp`` finite), it also keeps the iterate with
-    the lowest objective among those that are complementary (J_P below
-    ``harvest_jp``) and feasible (no constraint violated by more than
-    ``harvest_violation``), ranked by ``merit`` (default: IPOPT's objective):
-    :attr:`harvest`. An unscheduled stage that then
-    diverges may have passed a better contact sequence on its way
-    (:meth:`trajopt.solver.solve.StagedSolve.polish`).
+    Given ``harvest_jp``, it also keeps the iterate with the lowest objective
+    among those that are complementary (J_P below ``harvest_jp``) and feasible
+    (no constraint violated by more than ``harvest_violation``), ranked by
+    ``merit`` (default: IPOPT's objective): :attr:`harvest`. An unscheduled
+    stage that then diverges may have passed a better contact sequence on its
+    way (:meth:`trajopt.solver.solve.StagedSolve.polish`); an exact-friction
+    stage that ends unsolved may have passed next to a solution
+    (:meth:`trajopt.solver.solve.StagedSolve.restart_from_harvest`).
     """
 
     def __init__(
@@ -96,14 +97,15 @@ class Progress(ca.Callback):
             self.iteration += 1
             return [1]
         report = self.printer is not None and self.iteration % self.every == 0
-        watch = np.isfinite(self.abort_jp)
+        # J_P is watched to abandon a stage, or to harvest its iterates
+        watch = np.isfinite(self.abort_jp) or self.harvest_jp is not None
         stop = 0
         if report or watch:
             d = dict(zip(ca.nlpsol_out(), arg))
             jp = float(self.jp(d["x"]))
             self.peak_jp = max(self.peak_jp, jp)
             self.seen_jp = True
-            if watch and jp > self.abort_jp:
+            if jp > self.abort_jp:
                 self.aborted, stop = True, 1
             harvesting = watch and not stop and self.harvest_jp is not None
             if harvesting or report or stop:

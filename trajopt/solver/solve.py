@@ -143,8 +143,9 @@ class StagedSolve:
             self.printer,
             self.progress_every,
             stage.abort_jp,
-            # iterates are harvested only for a polish (settings.polish_harvest)
-            harvest_jp=COMPLEMENTARITY_TOL if self.settings.polish_harvest else None,
+            # iterates are harvested for a restart (exact friction) or a
+            # polish (unscheduled, under settings.polish_harvest)
+            harvest_jp=COMPLEMENTARITY_TOL if self._harvests(mode) else None,
             harvest_violation=CONSTRAINT_TOL,
             merit=full.merit,
         )
@@ -207,6 +208,24 @@ class StagedSolve:
             and (not stage.scheduled or mode == "coulomb")
         )
         return StageOutcome(x_new, sol["lam_x"], sol["lam_g"], stats, solved, log, callback.harvest)
+
+    def _harvests(self, mode: str) -> bool:
+        """Whether a stage of ``mode`` keeps its best complementary, feasible iterate."""
+        return mode == "coulomb" or (mode == "unscheduled" and self.settings.polish_harvest)
+
+    def restart_from_harvest(self, index: int, stage: Stage, harvest: Harvest) -> StageOutcome:
+        """Run exact-friction stage ``index``, which ended unsolved, once more
+        from the best complementary, feasible iterate it passed, warm, without
+        multipliers. IPOPT can pass next to a solution and wander there until
+        its iteration limit without meeting its dual tolerance
+        (docs/formulation.md, "A failed exact-friction stage, restarted")."""
+        self.x0, self.lam_x, self.lam_g, self.previous = harvest.x, None, None, None
+        label = (
+            f"{stage_label(index, stage)}, again from its best complementary iterate "
+            f"(iteration {harvest.iteration})"
+        )
+        again = dataclasses.replace(stage, warm_first=True)
+        return self._run_and_advance(index, stage, run_as=again, label=label)
 
     def advance(self, stage: Stage, outcome: StageOutcome) -> None:
         """Record a stage's outcome and set where the next stage starts.
@@ -287,6 +306,8 @@ class StagedSolve:
         (trajopt.solver.result.ORIGINS).
 
         Stages of a later call continue the numbering (labels, warm starts).
+        An exact-friction stage that ends unsolved runs once more from its
+        best complementary, feasible iterate (:meth:`restart_from_harvest`).
         Under ``settings.polish_harvest``, should no unscheduled stage solve,
         the best iterate they passed is polished last (:meth:`polish`): a last
         resort, so that a solve an unscheduled stage finishes keeps its path.
@@ -303,6 +324,12 @@ class StagedSolve:
                 label = f"{stage_label(index, stage)}, again from where its step failed"
                 again = dataclasses.replace(stage, warm_first=True)
                 outcome = self._run_and_advance(index, stage, run_as=again, label=label)
+            if (
+                stage_mode(stage) == "coulomb"
+                and not outcome.solved
+                and outcome.harvest is not None
+            ):
+                outcome = self.restart_from_harvest(index, stage, outcome.harvest)
             stats = outcome.stats
             if not stage.scheduled and not outcome.solved and outcome.harvest is not None:
                 harvests.append((index, outcome.harvest))
