@@ -11,7 +11,7 @@ import pytest
 
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.nlp import Harvest, Progress
-from trajopt.solver.solve import StagedSolve, StageOutcome
+from trajopt.solver.solve import RESTART_MAX_ITER, StagedSolve, StageOutcome
 from trajopt.solver.stages import COULOMB_STAGE, DEFAULT_STAGES, SCHEDULED_STAGES
 
 
@@ -26,11 +26,13 @@ class _ScriptedRun(StagedSolve):
         self.x0 = self.lam_x = self.lam_g = self.previous = None
         self.starts: list[tuple[float | None, bool, str | None]] = []
         self.multipliers: list[bool] = []  # whether each run starts with multipliers
+        self.limits: list[int] = []  # each run's iteration limit
 
     def run_stage(self, index, stage, bounds=None, label=None):
         start = None if self.x0 is None else float(self.x0[0])
         self.starts.append((start, stage.warm_first, label))
         self.multipliers.append(self.lam_x is not None)
+        self.limits.append(stage.max_iter)
         outcome = self.outcomes.pop(0)
         outcome.log["stage"] = label or f"stage {index + 1}"
         return outcome
@@ -51,6 +53,7 @@ def test_a_failed_exact_friction_stage_restarts_from_its_harvest():
     assert origin == "scheduled" and x[0] == 1.4
     start, warm, label = run.starts[1]
     assert start == 1.5 and warm  # from the harvest, IPOPT's warm start
+    assert run.limits == [COULOMB_STAGE.max_iter, RESTART_MAX_ITER] and RESTART_MAX_ITER < 2000
     assert "best complementary iterate (iteration 1855)" in label
     assert [entry["stage"] for entry in run.stage_log] == ["stage 1", label]
 

@@ -86,7 +86,7 @@ def test_the_sketch_lands_within_two_nodes_of_the_shipped_solution(manoeuvre, ov
 def test_every_sketch_of_the_retry_ladder_lands_late_enough_for_the_descent_bound(manoeuvre, shift):
     # from min_wheel_height at peak_node (and, for OD, the step's 0.36 m
     # further) down to the ground, at most wheel_descent_max per nominal step
-    _, s = build_settings(manoeuvre)
+    _, s = build_settings(manoeuvre, {"sketch_lands_in_time": "true"})
     h_before, h_after = s.ground_levels()
     drop = s.min_wheel_height + max(h_before - h_after, 0.0)
     steps = landing_node(s, shift) - s.peak_node
@@ -94,18 +94,29 @@ def test_every_sketch_of_the_retry_ladder_lands_late_enough_for_the_descent_boun
 
 
 def test_the_descent_bound_moves_only_the_landings_it_forbids():
+    in_time = {"sketch_lands_in_time": "true"}
     for manoeuvre in ("SO", "RO", "OU"):  # 13 nodes of 4 cm cover the 0.5 m
-        _, s = build_settings(manoeuvre)
+        _, s = build_settings(manoeuvre, in_time)
         for shift in (0, 3):
             peak = s.peak_node + shift
             assert landing_node(s, shift) == 2 * peak - s.pop_node
+        assert landing_node(s, -3) == s.peak_node + 13 > 2 * (s.peak_node - 3) - s.pop_node
     # OD's 2 peak - pop lands 11 nodes after its peak, where 0.61 m at 4 m/s
     # takes 16: the sketch waits for them
-    _, od = build_settings("OD")
+    _, od = build_settings("OD", in_time)
     assert 2 * od.peak_node - od.pop_node == 42
     assert landing_node(od) == earliest_landing_node(od) == od.peak_node + 16
-    _, unbounded = build_settings("OD", {"wheel_descent_max": "none"})
+    _, unbounded = build_settings("OD", {**in_time, "wheel_descent_max": "none"})
     assert landing_node(unbounded) == 42 and earliest_landing_node(unbounded) == 0
+
+
+def test_by_default_ods_sketch_lands_as_if_on_level_ground():
+    # 2 peak - pop: six nodes before the shipped solution, whose board drops
+    # 0.36 m further, to the ground below the step
+    _, settings = build_settings("OD")
+    assert not settings.sketch_lands_in_time
+    assert landing_node(settings) == 2 * settings.peak_node - settings.pop_node
+    assert touchdown_node("OD") - landing_node(settings) >= 5
 
 
 def test_the_sketch_peak_shift_moves_only_the_guess_as_the_ladder_would():

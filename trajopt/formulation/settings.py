@@ -55,10 +55,12 @@ class ProblemSettings:
     impact: str = "system"  # tail impact map: "system", "board" or "paper"
     pop_node: int | None = 20  # tail strikes between this node and the next
     peak_node: int | None = 33  # node where both wheels must clear min_wheel_height
-    #: nodes after peak_node at which the initial guess's sketch peaks (the
-    #: retry ladder's shifts add to it); the problem itself is unchanged. OD
-    #: solves at 3 on its first attempt (docs/formulation.md, "OD's sketch peak")
+    #: nodes after peak_node at which the initial guess's sketch peaks (the ladder's
+    #: shifts add to it); the problem is unchanged (docs/formulation.md, "OD's sketch peak")
     sketch_peak_shift: int = 0
+    #: the sketch lands no earlier than the wheels can come down from min_wheel_height
+    #: within wheel_descent_max (False: at 2 peak - pop, which may be sooner)
+    sketch_lands_in_time: bool = False
     min_wheel_height: float | None = 0.5  # m above the ground beneath each wheel
     step_height: float = 0.0  # m; 0 means flat ground
     step_down: bool = True  # True: high ground before the edge (ollie down)

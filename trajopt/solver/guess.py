@@ -43,7 +43,9 @@ def earliest_landing_node(s: ProblemSettings) -> int:
     At ``peak_node`` each wheel is at least ``min_wheel_height`` above the
     ground beneath it; an ollie down may land 0.36 m lower still. A sketch
     that lands earlier gives the scheduled stages a contact schedule that no
-    trajectory within the bounds can keep (0 when nothing bounds it).
+    trajectory within the bounds can keep: OD's first sketch and every retry
+    ladder's -3 one (docs/formulation.md, "The sketch's landing and the
+    descent bound"). 0 when nothing bounds it.
     """
     if s.wheel_descent_max is None or s.peak_node is None or s.min_wheel_height is None:
         return 0
@@ -55,11 +57,15 @@ def earliest_landing_node(s: ProblemSettings) -> int:
 
 def landing_node(s: ProblemSettings, shift: int = 0) -> int:
     """Node at which the sketch puts the board back on the ground: as long
-    after the sketch's peak as the pop is before it, and no earlier than the
-    descent bound allows (:func:`earliest_landing_node`)."""
+    after the sketch's peak as the pop is before it, and, under
+    ``sketch_lands_in_time``, no earlier than the descent bound allows
+    (:func:`earliest_landing_node`)."""
     peak = sketch_peak_node(s, shift)
     if peak is not None:
-        return min(s.nodes - 6, max(2 * peak - s.pop_node, earliest_landing_node(s)))
+        land = 2 * peak - s.pop_node
+        if s.sketch_lands_in_time:
+            land = max(land, earliest_landing_node(s))
+        return min(s.nodes - 6, land)
     return int(0.75 * (s.nodes - 1)) + shift
 
 

@@ -70,6 +70,9 @@ class StageOutcome:
     harvest: Harvest | None = None
 
 
+RESTART_MAX_ITER = 500  #: iteration limit of restart_from_harvest (docs/formulation.md)
+
+
 class StagedSolve:
     """One solve's stages on one compiled NLP, and the state between them.
 
@@ -220,11 +223,9 @@ class StagedSolve:
         its iteration limit without meeting its dual tolerance
         (docs/formulation.md, "A failed exact-friction stage, restarted")."""
         self.x0, self.lam_x, self.lam_g, self.previous = harvest.x, None, None, None
-        label = (
-            f"{stage_label(index, stage)}, again from its best complementary iterate "
-            f"(iteration {harvest.iteration})"
-        )
-        again = dataclasses.replace(stage, warm_first=True)
+        label = f"{stage_label(index, stage)}, again from its best complementary iterate"
+        label += f" (iteration {harvest.iteration})"
+        again = dataclasses.replace(stage, warm_first=True, max_iter=RESTART_MAX_ITER)
         return self._run_and_advance(index, stage, run_as=again, label=label)
 
     def advance(self, stage: Stage, outcome: StageOutcome) -> None:
