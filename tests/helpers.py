@@ -1,5 +1,6 @@
-"""Shared test fixtures: a format-valid reference without running a solve, and
-the rows of one named constraint group of a transcribed problem."""
+"""Shared test fixtures: a format-valid reference without running a solve,
+the rows of one named constraint group of a transcribed problem, and the
+pieces of a staged solve whose IPOPT runs a test scripts."""
 
 from __future__ import annotations
 
@@ -59,3 +60,20 @@ def constraint_group(prob, name: str):
 def evaluate_rows(prob, expr, x) -> np.ndarray:
     """The value of the expression ``expr`` at the packed variables ``x``."""
     return np.asarray(ca.Function("rows", [prob.variables.vector()], [expr])(x))
+
+
+def feed_iterate(callback, x: list[float], f: float) -> None:
+    """Hand an IPOPT iteration callback (trajopt.solver.nlp.Progress) one
+    iterate of a problem whose one constraint is ``g = sum(x)``, in nlpsol's
+    output order."""
+    values = {"x": ca.DM(x), "f": ca.DM(f), "g": ca.DM(sum(x))}
+    callback.eval([values.get(name, ca.DM()) for name in ca.nlpsol_out()])
+
+
+def bare_staged_solve_state(run, settings) -> None:
+    """Give a StagedSolve built without its __init__ (no NLP) the state its
+    ``run`` reads and writes, as at the start of a solve."""
+    run.settings = settings
+    run.stage_log, run.last_stats, run.stages_run, run.iterations = [], {}, 0, 0
+    run.best, run.scheduled_end = None, None
+    run.x0 = run.lam_x = run.lam_g = run.previous = None

@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tests.helpers import bare_staged_solve_state, feed_iterate
 from trajopt.formulation.settings import build_settings
 from trajopt.solver.nlp import Harvest, Progress
 from trajopt.solver.solve import RESTART_MAX_ITER, StagedSolve, StageOutcome
@@ -20,10 +21,7 @@ class _ScriptedRun(StagedSolve):
 
     def __init__(self, outcomes: list[StageOutcome], polish_harvest: bool = False):
         self.outcomes = list(outcomes)
-        self.settings = build_settings("SO", {"polish_harvest": polish_harvest})[1]
-        self.stage_log, self.last_stats, self.stages_run, self.iterations = [], {}, 0, 0
-        self.best, self.scheduled_end = None, None
-        self.x0 = self.lam_x = self.lam_g = self.previous = None
+        bare_staged_solve_state(self, build_settings("SO", {"polish_harvest": polish_harvest})[1])
         self.starts: list[tuple[float | None, bool, str | None]] = []
         self.multipliers: list[bool] = []  # whether each run starts with multipliers
         self.limits: list[int] = []  # each run's iteration limit
@@ -116,17 +114,12 @@ def _progress(harvest_jp: float | None) -> Progress:
     )  # fmt: skip
 
 
-def _iterate(cb: Progress, x: list[float], f: float) -> None:
-    values = {"x": ca.DM(x), "f": ca.DM(f), "g": ca.DM(sum(x))}
-    cb.eval([values.get(name, ca.DM()) for name in ca.nlpsol_out()])
-
-
 def test_the_callback_harvests_without_an_abort_threshold():
     cb = _progress(1e-6)
     assert not np.isfinite(cb.abort_jp)
-    _iterate(cb, [0.5, 0.4], 1.0)  # J_P 0.2: not complementary
-    _iterate(cb, [0.0, 1.3], 2.0)  # complementary, feasible
+    feed_iterate(cb, [0.5, 0.4], 1.0)  # J_P 0.2: not complementary
+    feed_iterate(cb, [0.0, 1.3], 2.0)  # complementary, feasible
     assert cb.harvest is not None and cb.harvest.iteration == 1 and not cb.aborted
     off = _progress(None)
-    _iterate(off, [0.0, 1.3], 2.0)
+    feed_iterate(off, [0.0, 1.3], 2.0)
     assert off.harvest is None and not off.seen_jp

@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from tests.helpers import bare_staged_solve_state, feed_iterate
 from trajopt.formulation.settings import build_settings
 from trajopt.solver import solve as solve_module
 from trajopt.solver.nlp import Harvest, Progress
@@ -29,19 +30,13 @@ def _progress(merit: ca.Function | None = None) -> Progress:
     )  # fmt: skip
 
 
-def _iterate(cb: Progress, x: list[float], f: float) -> None:
-    """Hand the callback one IPOPT iterate (nlpsol's outputs in its order)."""
-    values = {"x": ca.DM(x), "f": ca.DM(f), "g": ca.DM(sum(x))}
-    cb.eval([values.get(name, ca.DM()) for name in ca.nlpsol_out()])
-
-
 def test_the_harvest_is_the_best_complementary_feasible_iterate():
     cb = _progress()
-    _iterate(cb, [1.5, 0.0], 3.0)  # complementary, feasible
-    _iterate(cb, [0.5, 0.4], 1.0)  # lower objective, but J_P = 0.2
-    _iterate(cb, [0.5, 0.0], 0.5)  # complementary, but g = 0.5 < 1: infeasible
-    _iterate(cb, [0.0, 1.2], 2.0)  # complementary, feasible, the best
-    _iterate(cb, [0.0, 1.9], 2.5)  # admissible but worse
+    feed_iterate(cb, [1.5, 0.0], 3.0)  # complementary, feasible
+    feed_iterate(cb, [0.5, 0.4], 1.0)  # lower objective, but J_P = 0.2
+    feed_iterate(cb, [0.5, 0.0], 0.5)  # complementary, but g = 0.5 < 1: infeasible
+    feed_iterate(cb, [0.0, 1.2], 2.0)  # complementary, feasible, the best
+    feed_iterate(cb, [0.0, 1.9], 2.5)  # admissible but worse
     assert cb.harvest is not None
     np.testing.assert_array_equal(cb.harvest.x, [0.0, 1.2])
     assert cb.harvest.objective == 2.0 and cb.harvest.iteration == 3
@@ -51,11 +46,11 @@ def test_the_harvest_is_the_best_complementary_feasible_iterate():
 def test_the_harvest_is_ranked_by_the_merit_and_empty_when_nothing_qualifies():
     x = ca.MX.sym("x", 2)
     cb = _progress(merit=ca.Function("merit", [x], [-x[1]]))  # the larger x1, the better
-    _iterate(cb, [0.0, 1.2], 0.0)
-    _iterate(cb, [0.0, 1.9], 9.0)  # worse objective, better merit
+    feed_iterate(cb, [0.0, 1.2], 0.0)
+    feed_iterate(cb, [0.0, 1.9], 9.0)  # worse objective, better merit
     np.testing.assert_array_equal(cb.harvest.x, [0.0, 1.9])
     nothing = _progress()
-    _iterate(nothing, [0.6, 0.6], 0.0)
+    feed_iterate(nothing, [0.6, 0.6], 0.0)
     assert nothing.harvest is None
 
 
@@ -81,10 +76,7 @@ class _FakeRun(StagedSolve):
         self, outcomes: list[StageOutcome], polish_outcome: StageOutcome, harvest: bool = True
     ):
         self.outcomes, self.polish_outcome = list(outcomes), polish_outcome
-        self.settings = build_settings("SO", {"polish_harvest": harvest})[1]
-        self.stage_log, self.last_stats, self.stages_run, self.iterations = [], {}, 0, 0
-        self.best, self.scheduled_end = None, None
-        self.x0 = self.lam_x = self.lam_g = self.previous = None
+        bare_staged_solve_state(self, build_settings("SO", {"polish_harvest": harvest})[1])
         self.polished_from: list[np.ndarray] = []
 
     def run_stage(self, index, stage, bounds=None, label=None):
