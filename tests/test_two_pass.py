@@ -61,6 +61,25 @@ def test_feet_read_off_their_loads_must_reach_the_touch_load_under_clearance():
     assert closed.all()
 
 
+def test_under_clearance_one_light_node_between_loaded_ones_is_no_lift():
+    params, settings, guess, loads = _guess_with_loads(
+        "OD", foot_clearance=0.005, foot_touch_load=60.0, front_foot_open_at_pop=0
+    )
+    loads[2:, :] = 400.0
+    loads[3, 45] = 55.0  # one node under the touch load: the foot stays on the deck
+    loads[3, 50:52] = 0.0  # two open nodes: a lift, kept
+    loads[2, 0] = loads[2, -1] = 0.0  # open at either end: nothing to close between
+    guess[SOLUTION_LOADS] = loads
+    feet = schedule_from_guess(params, settings, guess, "loads").feet
+    assert feet[1, 44:47].all()
+    assert not feet[1, 50:52].any() and feet[1, 49] and feet[1, 52]
+    assert not feet[0, 0] and not feet[0, -1] and feet[0, 1:-1].all()
+    # without the clearance an open foot may rest on the deck: the reading stands
+    plain = dataclasses.replace(settings, foot_clearance=None)
+    loads[3, 45] = 0.5  # under LOAD_MIN
+    assert not schedule_from_guess(params, plain, guess, "loads").feet[1, 45]
+
+
 def test_a_load_reading_needs_a_solution_and_a_known_name():
     params, settings, guess, _ = _guess_with_loads("OD")
     with pytest.raises(ValueError, match="from a solution"):

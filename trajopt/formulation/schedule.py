@@ -107,6 +107,8 @@ def schedule_from_guess(
     if reading == "loads":
         foot_min = LOAD_MIN if s.foot_clearance is None else s.foot_touch_load
         feet = loads[2:] >= foot_min
+        if s.foot_clearance is not None:
+            feet = close_one_node_lifts(feet)
     elif s.pop_node is not None:
         # the back foot leaves the tail just before it strikes the ground
         lo, hi = max(0, s.pop_node - BACK_FOOT_OFF[0]), min(s.nodes, s.pop_node + BACK_FOOT_OFF[1])
@@ -122,3 +124,18 @@ def schedule_from_guess(
         near = np.abs(points[:, :, 0] - s.step_edge_x) < EDGE_MARGIN
         either = near & ~touching
     return ContactSchedule(wheels=wheels, feet=feet, ahead=ahead.T, either_side=either.T)
+
+
+def close_one_node_lifts(feet: np.ndarray) -> np.ndarray:
+    """``feet`` (2, N) with every single open node between two closed ones closed.
+
+    Under ``foot_clearance`` an open foot must end its step that far off the
+    deck, so one open node between two closed ones schedules a hop: off the
+    deck by the clearance and back within two steps. A foot read as open
+    there carried less than ``foot_touch_load`` for one node, a light load
+    while it stays on the deck, not a lift (docs/physical_fidelity.md, "A
+    light load is not a lift"). Longer open runs are kept.
+    """
+    closed = feet.copy()
+    closed[:, 1:-1] |= feet[:, :-2] & feet[:, 2:]
+    return closed
