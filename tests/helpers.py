@@ -29,10 +29,25 @@ PREVIOUS_SO = (
 RIGID_REFERENCES = (
     Path(__file__).resolve().parents[1] / "training" / "references" / "shipped_until_2026-12-24"
 )
+#: the OD shipped until OD's defaults of 2026-12-25 (the sketch that lands in
+#: time, the tail 2 cm off the step's corner): solved without either
+PREVIOUS_OD = (
+    Path(__file__).resolve().parents[1]
+    / "training"
+    / "references"
+    / "shipped_until_2026-12-25"
+    / "od.npz"
+)
 #: rigid wheels, the paper's (model overrides; the default wheels are springs)
 RIGID_WHEELS = {"wheel_stiffness": 0.0, "wheel_damping": 0.0}
 #: OD without a pop: the authors' roll-off off the step (as ``--set`` values)
-ROLL_OFF = {"pop_node": "none", "peak_node": "none", "min_wheel_height": "none"}
+ROLL_OFF = {
+    "pop_node": "none",
+    "peak_node": "none",
+    "min_wheel_height": "none",
+    "step_corner_clearance": "none",
+    "sketch_lands_in_time": "false",
+}
 
 
 def sketch_reference(manoeuvre: str = "SO"):

@@ -74,7 +74,7 @@ def touchdown_node(manoeuvre: str) -> int:
 
 @pytest.mark.parametrize(
     ("manoeuvre", "overrides"),
-    [("SO", {}), ("RO", {}), ("OU", {}), ("OD", {"sketch_peak_shift": "3"})],
+    [("SO", {}), ("RO", {}), ("OU", {}), ("OD", {}), ("OD", {"sketch_peak_shift": "3"})],
 )
 def test_the_sketch_lands_within_two_nodes_of_the_shipped_solution(manoeuvre, overrides):
     _, settings = build_settings(manoeuvre, overrides)
@@ -110,13 +110,18 @@ def test_the_descent_bound_moves_only_the_landings_it_forbids():
     assert landing_node(unbounded) == 42 and earliest_landing_node(unbounded) == 0
 
 
-def test_by_default_ods_sketch_lands_as_if_on_level_ground():
-    # 2 peak - pop: six nodes before the shipped solution, whose board drops
-    # 0.36 m further, to the ground below the step
+def test_ods_default_sketch_lands_in_time_and_level_grounds_would_not():
+    # OD's defaults land the sketch when its wheels can reach the ground below
+    # the step; 2 peak - pop, as on level ground, lands six nodes before the
+    # shipped solution, whose board drops 0.36 m further
     _, settings = build_settings("OD")
-    assert not settings.sketch_lands_in_time
-    assert landing_node(settings) == 2 * settings.peak_node - settings.pop_node
-    assert touchdown_node("OD") - landing_node(settings) >= 5
+    assert settings.sketch_lands_in_time
+    assert landing_node(settings) == earliest_landing_node(settings)
+    _, level = build_settings("OD", {"sketch_lands_in_time": "false"})
+    assert landing_node(level) == 2 * level.peak_node - level.pop_node
+    assert touchdown_node("OD") - landing_node(level) >= 5
+    for manoeuvre in ("SO", "RO", "OU"):
+        assert not build_settings(manoeuvre)[1].sketch_lands_in_time
 
 
 def test_the_sketch_peak_shift_moves_only_the_guess_as_the_ladder_would():

@@ -18,6 +18,7 @@ import pytest
 
 from ollie_env.metrics import step_corner_clearance
 from ollie_env.reference import ReferenceMotion, shipped_reference_path
+from tests.helpers import PREVIOUS_OD
 from trajopt.formulation.limits import add_step_corner_clearance
 from trajopt.formulation.nlp_blocks import Constraints
 from trajopt.formulation.settings import build_settings
@@ -61,11 +62,16 @@ def test_the_bound_needs_a_step_and_a_pop():
         build_settings("OD", {"step_corner_clearance": "0"})
 
 
-def test_the_shipped_od_passes_the_corner_by_centimetres():
-    # solved without the bound: its tail passes the corner between nodes 41
-    # and 42, 1.6 cm from it (the solutions whose replays catch it: 1.4 cm
-    # and closer, docs/physical_fidelity.md)
+def test_the_shipped_od_keeps_its_bound_off_the_corner():
+    # solved under OD's default bound of 2 cm, which its tail reaches; the
+    # shipped OD of before, without it, passed at 1.6 cm (the solutions whose
+    # replays catch their tails: 1.4 cm and closer, docs/physical_fidelity.md)
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
-    assert ref.meta["settings"].get("step_corner_clearance") is None
+    bound = ref.meta["settings"]["step_corner_clearance"]
+    assert bound == 0.02
     clearance = step_corner_clearance(ref)
-    assert clearance["tail"] < 0.02 < min(clearance["back_wheel"], clearance["nose"])
+    assert min(clearance.values()) >= bound - 1e-3
+    assert clearance["tail"] < bound + 0.005 < min(clearance["back_wheel"], clearance["nose"])
+    before = ReferenceMotion.load(PREVIOUS_OD)
+    assert before.meta["settings"].get("step_corner_clearance") is None
+    assert step_corner_clearance(before)["tail"] < 0.017

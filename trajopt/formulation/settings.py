@@ -58,8 +58,7 @@ class ProblemSettings:
     #: nodes after peak_node at which the initial guess's sketch peaks (the ladder's
     #: shifts add to it); the problem is unchanged (docs/formulation.md, "OD's sketch peak")
     sketch_peak_shift: int = 0
-    #: the sketch lands no earlier than the wheels can come down from min_wheel_height
-    #: within wheel_descent_max (False: at 2 peak - pop, which may be sooner)
+    #: the sketch lands no sooner than wheel_descent_max allows (False: at 2 peak - pop)
     sketch_lands_in_time: bool = False
     min_wheel_height: float | None = 0.5  # m above the ground beneath each wheel
     step_height: float = 0.0  # m; 0 means flat ground
@@ -105,8 +104,7 @@ class ProblemSettings:
     stop_path: bool = True
     #: weight of J_C, the contact forces' squares integrated over time [BW^2 s]
     contact_force_weight: float = 0.0
-    #: weight of J_R, the efforts' rates of change squared over time [per
-    #: BW^2/s]: a cost on pumping the legs fast
+    #: weight of J_R, the efforts' rates squared over time [per BW^2/s]
     effort_rate_weight: float = 1e-5
     #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
     #: leaves the feet's load on the deck free
@@ -121,8 +119,7 @@ class ProblemSettings:
     #: fastest slip [m/s] of a foot that carries load (None: no limit); a
     #: skater's front foot drags up the grip tape at about 1 m/s
     loaded_slip_max: float | None = 2.0
-    #: a tighter limit [m/s] on that slip from peak_node on (every node where
-    #: there is none): feet that land where they stay, not wide and sliding in
+    #: a tighter limit [m/s] on that slip from peak_node on (at every node without one)
     landing_slip_max: float | None = 1.0
     #: fastest approach [m/s] of a foot to the deck, along the deck's normal
     #: (None: speed_max): a foot set down rather than stamped; with
@@ -346,10 +343,10 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "ground_penalty_gain": 10.0,
     },
     # OD pops off the top half a metre before the edge; at node 31 the back
-    # wheel, still over the top, clears it by 0.25 m. Without a height the
-    # cheapest pop lifts the nose alone and the back wheel skims the top
-    # (docs/physical_fidelity.md, "One compliant file over seeds, and an
-    # ollie down that clears the top")
+    # wheel, still over the top, clears it by 0.25 m (docs/physical_fidelity.md,
+    # "One compliant file over seeds, and an ollie down that clears the top").
+    # Its 0.61 m drop needs a sketch that lands later, and its tail keeps 2 cm
+    # off the step's corner ("OD's defaults of 2026-12-25")
     "OD": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
@@ -358,6 +355,8 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_down": True,
         "peak_node": 31,
         "min_wheel_height": 0.25,
+        "sketch_lands_in_time": True,
+        "step_corner_clearance": 0.02,
     },
     "OU": {
         "initial_speed_max": 5.0,
@@ -367,6 +366,8 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge
         "back_wheel_open_before_pop": 2,
+        # its feet set down on the deck (physical_fidelity.md, "OU's feet set down")
+        "foot_approach_max": 1.5,
     },
 }
 
