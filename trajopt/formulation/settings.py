@@ -346,7 +346,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     # wheel, still over the top, clears it by 0.25 m (docs/physical_fidelity.md,
     # "One compliant file over seeds, and an ollie down that clears the top").
     # Its 0.61 m drop needs a sketch that lands later, and its tail keeps 2 cm
-    # off the step's corner ("OD's defaults of 2026-12-25")
+    # off the step's corner ("OD's and OU's defaults of 2026-12-25")
     "OD": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
@@ -366,7 +366,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge
         "back_wheel_open_before_pop": 2,
-        # its feet set down on the deck (physical_fidelity.md, "OU's feet set down")
+        # feet set down on the deck (physical_fidelity.md, "OD's and OU's defaults of 2026-12-25")
         "foot_approach_max": 1.5,
     },
 }
