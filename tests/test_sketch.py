@@ -120,7 +120,9 @@ def test_ods_default_sketch_lands_in_time_and_level_grounds_would_not():
     _, level = build_settings("OD", {"sketch_lands_in_time": "false"})
     assert landing_node(level) == 2 * level.peak_node - level.pop_node
     assert touchdown_node("OD") - landing_node(level) >= 5
-    for manoeuvre in ("SO", "RO", "OU"):
+    # RO's too since 2026-12-25 (only its -3 sketch moves); SO and OU keep theirs
+    assert build_settings("RO")[1].sketch_lands_in_time
+    for manoeuvre in ("SO", "OU"):
         assert not build_settings(manoeuvre)[1].sketch_lands_in_time
 
 

@@ -106,11 +106,9 @@ class ProblemSettings:
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates squared over time [per BW^2/s]
     effort_rate_weight: float = 1e-5
-    #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
-    #: leaves the feet's load on the deck free
+    #: weight of J_C's wheel part alone [per BW^2 s] (the feet's load left free)
     wheel_force_weight: float = 0.0
-    #: fastest descent [m/s] of either wheel over a step, world frame (None:
-    #: speed_max); free fall from 0.5 m reaches 3.1 m/s
+    #: fastest descent [m/s] of either wheel over a step, world frame (None: speed_max)
     wheel_descent_max: float | None = 4.0
     #: least rise [m] of the rider's centre of mass at peak_node above its
     #: height at the first node (None: no bound): a rider who jumps, and whose
@@ -337,16 +335,18 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     # strike, where the spinning board lifts it (docs/physical_fidelity.md,
     # "The back wheel's graze")
     "SO": {"back_wheel_open_before_pop": 2},
+    # RO's retry sketches land in time (physical_fidelity.md, "The defaults of 2026-12-25")
     "RO": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
         "ground_penalty_gain": 10.0,
+        "sketch_lands_in_time": True,
     },
     # OD pops off the top half a metre before the edge; at node 31 the back
     # wheel, still over the top, clears it by 0.25 m (docs/physical_fidelity.md,
     # "One compliant file over seeds, and an ollie down that clears the top").
     # Its 0.61 m drop needs a sketch that lands later, and its tail keeps 2 cm
-    # off the step's corner ("OD's and OU's defaults of 2026-12-25")
+    # off the step's corner ("The defaults of 2026-12-25")
     "OD": {
         "initial_speed_max": 5.0,
         "final_back_wheel_x_min": 2.0,
@@ -366,7 +366,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge
         "back_wheel_open_before_pop": 2,
-        # feet set down on the deck (physical_fidelity.md, "OD's and OU's defaults of 2026-12-25")
+        # feet set down on the deck (physical_fidelity.md, "The defaults of 2026-12-25")
         "foot_approach_max": 1.5,
     },
 }
