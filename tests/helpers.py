@@ -14,30 +14,18 @@ from trajopt.formulation.settings import build_settings
 from trajopt.outputs.export import reference_from_values
 from trajopt.solver.guess import initial_guess
 
+#: references shipped before a re-solve (training/references/README.md)
+SHIPPED_BEFORE = Path(__file__).resolve().parents[1] / "training" / "references"
 #: the SO shipped until the midpoint defaults (2026-12-23), solved with the
 #: start-point rule: its front foot rests on the deck at the tail strike
-PREVIOUS_SO = (
-    Path(__file__).resolve().parents[1]
-    / "training"
-    / "references"
-    / "shipped_until_2026-12-23"
-    / "so.npz"
-)
+PREVIOUS_SO = SHIPPED_BEFORE / "shipped_until_2026-12-23" / "so.npz"
 
 #: the rigid-wheel references shipped until the compliant defaults
 #: (2026-12-24): SO, RO and OU with the midpoint rule, OD's roll-off
-RIGID_REFERENCES = (
-    Path(__file__).resolve().parents[1] / "training" / "references" / "shipped_until_2026-12-24"
-)
-#: the OD shipped until OD's defaults of 2026-12-25 (the sketch that lands in
+RIGID_REFERENCES = SHIPPED_BEFORE / "shipped_until_2026-12-24"
+#: the OD shipped until the defaults of 2026-12-25 (the sketch that lands in
 #: time, the tail 2 cm off the step's corner): solved without either
-PREVIOUS_OD = (
-    Path(__file__).resolve().parents[1]
-    / "training"
-    / "references"
-    / "shipped_until_2026-12-25"
-    / "od.npz"
-)
+PREVIOUS_OD = SHIPPED_BEFORE / "shipped_until_2026-12-25" / "od.npz"
 #: rigid wheels, the paper's (model overrides; the default wheels are springs)
 RIGID_WHEELS = {"wheel_stiffness": 0.0, "wheel_damping": 0.0}
 #: OD without a pop: the authors' roll-off off the step (as ``--set`` values)
