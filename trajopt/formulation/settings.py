@@ -1,6 +1,7 @@
 """Problem settings: every number of the transcription and of each manoeuvre.
 
-A manoeuvre is data: :data:`MANOEUVRE_DEFAULTS` lists what differs from the
+A manoeuvre is data: ``MANOEUVRE_DEFAULTS``
+(:mod:`trajopt.formulation.manoeuvre_defaults`) lists what differs from the
 base :class:`ProblemSettings` for SO, RO, OD and OU. Users change any value
 with ``--set key=value`` or a TOML/YAML config file; model parameters
 (:class:`ollie_env.model.SkaterParams`) are set the same way, through the same
@@ -21,6 +22,7 @@ from ollie_env.ground import Ground
 from ollie_env.model import NQ, SkaterParams
 from ollie_env.reference import MANOEUVRES
 from trajopt.formulation.design import parse_design
+from trajopt.formulation.manoeuvre_defaults import MANOEUVRE_DEFAULTS
 
 NODES_MAX = 2000  # the most nodes a problem may have
 LINEAR_DOFS = (0, 1, 3, 4, 8, 10)  # coordinates in metres (the rest in radians)
@@ -323,53 +325,6 @@ class ProblemSettings:
 
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-#: What each manoeuvre changes from the base settings (the authors' set-up).
-#: The base settings are the compliant-wheel defaults of 2026-12-24
-#: (docs/physical_fidelity.md, "The compliant defaults"); the rigid-wheel
-#: defaults before them are configs/rigid_wheels.toml (and, for OD's roll-off,
-#: configs/ollie_down_roll_off.toml).
-MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
-    # SO's and OU's back wheel is left free over the two nodes before the
-    # strike, where the spinning board lifts it (docs/physical_fidelity.md,
-    # "The back wheel's graze")
-    "SO": {"back_wheel_open_before_pop": 2},
-    # RO's retry sketches land in time (physical_fidelity.md, "The defaults of 2026-12-25")
-    "RO": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
-        "sketch_lands_in_time": True,
-    },
-    # OD pops off the top half a metre before the edge; at node 31 the back
-    # wheel, still over the top, clears it by 0.25 m (docs/physical_fidelity.md,
-    # "One compliant file over seeds, and an ollie down that clears the top").
-    # Its 0.61 m drop needs a sketch that lands later, and its tail keeps 2 cm
-    # off the step's corner ("The defaults of 2026-12-25")
-    "OD": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
-        "step_height": 0.36,
-        "step_down": True,
-        "peak_node": 31,
-        "min_wheel_height": 0.25,
-        "sketch_lands_in_time": True,
-        "step_corner_clearance": 0.02,
-    },
-    "OU": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
-        "step_height": 0.1,
-        "step_down": False,
-        "step_edge_x": 1.5,  # far enough that the pop happens before the edge
-        "back_wheel_open_before_pop": 2,
-        # feet set down on the deck (physical_fidelity.md, "The defaults of 2026-12-25")
-        "foot_approach_max": 1.5,
-    },
-}
 
 
 def _parse_value(key: str, text: Any, kind: Any) -> Any:
