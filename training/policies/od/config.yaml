@@ -1,5 +1,4 @@
 env:
-  reference: training/references/shipped_until_2026-12-25/od.npz
   action_mode: pd
   feedforward: true
   reference_state_init: true
