@@ -1,5 +1,4 @@
 env:
-  reference: training/references/shipped_until_2026-12-25/ou.npz
   action_mode: pd
   feedforward: true
   reference_state_init: true
@@ -34,6 +33,6 @@ run:
   eval_episodes: 100
   checkpoint_freq: 100000
   norm_reward: true
-  seed: 0
+  seed: 2
 manoeuvre: OU
 variant: landing-bonus
