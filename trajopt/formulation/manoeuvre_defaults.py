@@ -13,7 +13,13 @@ from __future__ import annotations
 
 from typing import Any
 
-#: What each manoeuvre changes from the base settings (the authors' set-up).
+#: a rolling start that must carry the board past x = 2 m (RO, OD, OU)
+_ROLLING: dict[str, Any] = {
+    "initial_speed_max": 5.0,
+    "final_back_wheel_x_min": 2.0,
+    "ground_penalty_gain": 10.0,
+}
+
 #: The base settings are the compliant-wheel defaults of 2026-12-24
 #: (docs/physical_fidelity.md, "The compliant defaults"); the rigid-wheel
 #: defaults before them are configs/rigid_wheels.toml (and, for OD's roll-off,
@@ -25,9 +31,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     "SO": {"back_wheel_open_before_pop": 2},
     # RO's retry sketches land in time (physical_fidelity.md, "The defaults of 2026-12-25")
     "RO": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
+        **_ROLLING,
         "sketch_lands_in_time": True,
     },
     # OD pops off the top half a metre before the edge; at node 31 the back
@@ -36,9 +40,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     # Its 0.61 m drop needs a sketch that lands later, and its tail keeps 2 cm
     # off the step's corner ("The defaults of 2026-12-25")
     "OD": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
+        **_ROLLING,
         "step_height": 0.36,
         "step_down": True,
         "peak_node": 31,
@@ -47,9 +49,7 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "step_corner_clearance": 0.02,
     },
     "OU": {
-        "initial_speed_max": 5.0,
-        "final_back_wheel_x_min": 2.0,
-        "ground_penalty_gain": 10.0,
+        **_ROLLING,
         "step_height": 0.1,
         "step_down": False,
         "step_edge_x": 1.5,  # far enough that the pop happens before the edge

@@ -108,9 +108,11 @@ class ProblemSettings:
     contact_force_weight: float = 0.0
     #: weight of J_R, the efforts' rates squared over time [per BW^2/s]
     effort_rate_weight: float = 1e-5
-    #: weight of J_C's wheel part alone [per BW^2 s] (the feet's load left free)
+    #: weight of J_C's wheel part alone [per BW^2 s]: a landing cost that
+    #: leaves the feet's load on the deck free
     wheel_force_weight: float = 0.0
-    #: fastest descent [m/s] of either wheel over a step, world frame (None: speed_max)
+    #: fastest descent [m/s] of either wheel over a step, world frame (None:
+    #: speed_max); free fall from 0.5 m reaches 3.1 m/s
     wheel_descent_max: float | None = 4.0
     #: least rise [m] of the rider's centre of mass at peak_node above its
     #: height at the first node (None: no bound): a rider who jumps, and whose
