@@ -10,7 +10,9 @@ the raw rows as JSON.
     python benchmarks/trajopt_bench.py --seeds 20 --jobs 2 --out benchmarks/results
 
 ``--first-seed S --no-default-guess`` extends an earlier run with seeds S to
-S+K-1 (K = ``--seeds``) in a new ``--out``.
+S+K-1 (K = ``--seeds``) in a new ``--out``. ``--only-seeds default,4,9``
+solves just those guesses (say, the seeds of an earlier run that a setting
+can change), in that order.
 
 ``--merge DIR DIR ... --out OUT`` writes one table of finished runs.
 
@@ -69,6 +71,23 @@ def seed_list(count: int, first: int = 1, default_guess: bool = True) -> list[in
     seeds += range(first, first + count)
     if not seeds:
         raise ValueError("nothing to solve: --seeds 0 with --no-default-guess")
+    return seeds
+
+
+def parse_seed_ids(text: str) -> list[int | None]:
+    """``--only-seeds``: comma-separated seed numbers (>= 1), ``default`` for the
+    default guess; each at most once."""
+    seeds: list[int | None] = []
+    for item in (part.strip() for part in text.split(",")):
+        if item == "default":
+            seed = None
+        elif item.isdigit() and int(item) >= 1:
+            seed = int(item)
+        else:
+            raise ValueError(f"--only-seeds: {item!r} is neither a seed >= 1 nor 'default'")
+        if seed in seeds:
+            raise ValueError(f"--only-seeds: {item!r} is given twice")
+        seeds.append(seed)
     return seeds
 
 
@@ -255,6 +274,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="solve only the perturbed guesses, not the default one",
     )
+    parser.add_argument(
+        "--only-seeds",
+        metavar="LIST",
+        help="solve just these guesses, comma-separated ('default' for the default guess); "
+        "replaces --seeds, --first-seed and --no-default-guess",
+    )
     parser.add_argument("--nodes", type=int, default=60)
     parser.add_argument("--jobs", type=int, default=2, help="parallel solves")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
@@ -289,7 +314,10 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"error: --set: {exc}") from None
     try:
-        seeds = seed_list(args.seeds, args.first_seed, not args.no_default_guess)
+        if args.only_seeds is not None:
+            seeds = parse_seed_ids(args.only_seeds)
+        else:
+            seeds = seed_list(args.seeds, args.first_seed, not args.no_default_guess)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     jobs = [

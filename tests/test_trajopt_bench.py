@@ -168,6 +168,16 @@ def test_seed_list_extends_an_earlier_run_and_rejects_an_empty_one():
         bench.main(["--seeds", "0", "--no-default-guess", "--out", "/nonexistent/x"])
 
 
+def test_only_seeds_names_the_guesses_and_rejects_bad_ones():
+    assert bench.parse_seed_ids("default,4, 9") == [None, 4, 9]
+    assert bench.parse_seed_ids("12") == [12]
+    for bad in ("0", "3,3", "x", "", "default,default", "-2"):
+        with pytest.raises(ValueError):
+            bench.parse_seed_ids(bad)
+    with pytest.raises(SystemExit, match="only-seeds"):
+        bench.main(["--only-seeds", "4,x", "--out", "/nonexistent/x"])
+
+
 def test_merge_writes_one_table_of_two_runs(tmp_path, capsys):
     first = _write_run(tmp_path / "a", [_seeded("OU", None), _seeded("OU", 1)])
     second = _write_run(tmp_path / "b", [{**_seeded("OU", 2), "solved": False}, _seeded("OD", 5)])
