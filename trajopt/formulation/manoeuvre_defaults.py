@@ -47,6 +47,10 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "min_wheel_height": 0.25,
         "sketch_lands_in_time": True,
         "step_corner_clearance": 0.02,
+        # should no unscheduled stage converge, the best complementary iterate they
+        # passed is polished under its own contacts (physical_fidelity.md,
+        # "Harvesting on the defaults of 2026-12-25")
+        "polish_harvest": True,
     },
     "OU": {
         **_ROLLING,
@@ -56,5 +60,6 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         "back_wheel_open_before_pop": 2,
         # feet set down on the deck (physical_fidelity.md, "The defaults of 2026-12-25")
         "foot_approach_max": 1.5,
+        "polish_harvest": True,  # as OD's
     },
 }
