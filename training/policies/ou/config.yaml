@@ -33,6 +33,6 @@ run:
   eval_episodes: 100
   checkpoint_freq: 100000
   norm_reward: true
-  seed: 2
+  seed: 0
 manoeuvre: OU
 variant: landing-bonus
