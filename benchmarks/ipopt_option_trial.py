@@ -53,7 +53,8 @@ def install(modes: set[str], options: dict[str, object]) -> None:
     solve_module.ipopt_options = with_options
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> None:
+    """Parse, install the options, run the CLI; exits with the CLI's code (SystemExit)."""
     argv = sys.argv[1:] if argv is None else argv
     if "--" not in argv:
         raise SystemExit("error: give the CLI's arguments after '--' (say: -- solve SO --out F)")
@@ -74,9 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("error: give at least one --option NAME=VALUE")
     install(modes, options)
     sys.argv = ["trajopt", *argv[split + 1 :]]
-    runpy.run_module("trajopt", run_name="__main__")
-    return 0
+    runpy.run_module("trajopt", run_name="__main__")  # raises SystemExit with its code
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()

@@ -164,7 +164,7 @@ class ProblemSettings:
     smooth_impact_modes: bool = False
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
-    #: is lower (optimised sequences more often, tracked worse: physical_fidelity.md, Harvesting)
+    #: is lower (OD's and OU's default: physical_fidelity.md, "Harvesting on the defaults")
     polish_harvest: bool = False
     #: weight of J_S, each wheel's and foot's load times its normal velocity squared at the
     #: end of the load's step, over time [per BW (m/s)^2 s]: under the trapezoid rule a
