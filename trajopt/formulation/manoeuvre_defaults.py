@@ -33,6 +33,11 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
     "RO": {
         **_ROLLING,
         "sketch_lands_in_time": True,
+        # feet that land planted: with the 1 m/s of the base settings the feet
+        # land sliding inside the landing step, whose replay then misses the
+        # one-step maximum, and the unscheduled stage diverges (physical_fidelity.md,
+        # "RO's feet land planted")
+        "landing_slip_max": 0.5,
     },
     # OD pops off the top half a metre before the edge; at node 31 the back
     # wheel, still over the top, clears it by 0.25 m (docs/physical_fidelity.md,
