@@ -164,7 +164,8 @@ class ProblemSettings:
     smooth_impact_modes: bool = False
     #: should no unscheduled stage converge, solve the scheduled problem again under the
     #: contacts of the best complementary, feasible iterate they passed, kept if its objective
-    #: is lower (OD's and OU's default: physical_fidelity.md, "Harvesting on the defaults")
+    #: is lower (OD's and OU's default: physical_fidelity.md, "Harvesting on the defaults of
+    #: 2026-12-25")
     polish_harvest: bool = False
     #: weight of J_S, each wheel's and foot's load times its normal velocity squared at the
     #: end of the load's step, over time [per BW (m/s)^2 s]: under the trapezoid rule a
