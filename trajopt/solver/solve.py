@@ -21,6 +21,7 @@ from ollie_env.model import SkaterParams
 from trajopt.formulation.problem import transcribe
 from trajopt.formulation.schedule import SOLUTION_LOADS, ContactSchedule, schedule_from_guess
 from trajopt.formulation.settings import ProblemSettings
+from trajopt.solver.friction_modes import rescue_exact_friction
 from trajopt.solver.grid import snap, start_grid_bits
 from trajopt.solver.guess import initial_guess
 from trajopt.solver.interrupt import STOP
@@ -308,7 +309,8 @@ class StagedSolve:
 
         Stages of a later call continue the numbering (labels, warm starts).
         An exact-friction stage that ends unsolved runs once more from its
-        best complementary, feasible iterate (:meth:`restart_from_harvest`).
+        best complementary, feasible iterate, and if that fails, in its
+        friction modes (:func:`~trajopt.solver.friction_modes.rescue_exact_friction`).
         Under ``settings.polish_harvest``, should no unscheduled stage solve,
         the best iterate they passed is polished last (:meth:`polish`): a last
         resort, so that a solve an unscheduled stage finishes keeps its path.
@@ -330,7 +332,7 @@ class StagedSolve:
                 and not outcome.solved
                 and outcome.harvest is not None
             ):
-                outcome = self.restart_from_harvest(index, stage, outcome.harvest)
+                outcome = rescue_exact_friction(self, index, stage, outcome.harvest)
             stats = outcome.stats
             if not stage.scheduled and not outcome.solved and outcome.harvest is not None:
                 harvests.append((index, outcome.harvest))
