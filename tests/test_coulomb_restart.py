@@ -1,7 +1,9 @@
 """An exact-friction stage that ends unsolved runs once more from the best
 complementary, feasible iterate it passed (StagedSolve.restart_from_harvest):
 the callback keeps that iterate for every exact-friction stage, and the
-restart starts there, warm, without multipliers, once."""
+restart starts there, warm, without multipliers, once; should the restart
+fail too, the stage is finished in the friction modes of the better of the
+two runs' harvests (trajopt.solver.friction_modes)."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import pytest
 
 from tests.helpers import bare_staged_solve_state, feed_iterate
 from trajopt.formulation.settings import build_settings
+from trajopt.solver import friction_modes
 from trajopt.solver.nlp import Harvest, Progress
 from trajopt.solver.solve import RESTART_MAX_ITER, StagedSolve, StageOutcome
 from trajopt.solver.stages import COULOMB_STAGE, DEFAULT_STAGES, SCHEDULED_STAGES
@@ -75,17 +78,60 @@ def test_the_restart_starts_without_the_failed_runs_multipliers():
     [
         ([_outcome(1.0, True, _harvest(0.5))], 1, True),  # solved: no restart
         ([_outcome(9.0, False)], 1, False),  # nothing complementary and feasible passed
-        # the restart fails too, with a harvest of its own: no second restart
-        ([_outcome(9.0, False, _harvest(1.5)), _outcome(8.0, False, _harvest(1.2))], 2, False),
+        # the restart fails too, and so does the finish in its friction modes
+        (
+            [
+                _outcome(9.0, False, _harvest(1.5)),
+                _outcome(8.0, False, _harvest(1.2)),
+                _outcome(7.0, False),
+            ],
+            3,
+            False,
+        ),
     ],
 )
 def test_a_stage_restarts_at_most_once_and_only_when_unsolved_with_a_harvest(
-    outcomes, runs, solved
+    outcomes, runs, solved, monkeypatch
 ):
     run = _ScriptedRun(outcomes)
+    finishes = _script_the_finish(monkeypatch)
     run.run((COULOMB_STAGE,))
     assert len(run.starts) == runs
     assert (run.best is not None) == solved
+    assert len(finishes) == max(runs - 2, 0)  # a finish only after a failed restart
+
+
+def _script_the_finish(monkeypatch) -> list[float]:
+    """Replace the finish in the friction modes (it needs a real NLP) by a
+    scripted run from its harvest; returns the harvests' points it started from."""
+    started: list[float] = []
+
+    def finish(run, index, stage, harvest):
+        started.append(float(harvest.x[0]))
+        run.x0, run.lam_x, run.lam_g = harvest.x, None, None
+        outcome = run.run_stage(index, stage, label="finish in the friction modes")
+        run.advance(stage, outcome)
+        return outcome
+
+    monkeypatch.setattr(friction_modes, "finish_in_friction_modes", finish)
+    return started
+
+
+@pytest.mark.parametrize(("restart_harvest", "start"), [(1.2, 1.2), (1.8, 1.5), (None, 1.5)])
+def test_a_failed_restart_is_finished_in_the_modes_of_the_better_harvest(
+    restart_harvest, start, monkeypatch
+):
+    """The finish starts from the better (lower objective) of the stage's and
+    its restart's best complementary iterates; what it solves is the stage's result."""
+    again = None if restart_harvest is None else _harvest(restart_harvest)
+    run = _ScriptedRun(
+        [_outcome(9.0, False, _harvest(1.5)), _outcome(8.0, False, again), _outcome(1.1, True)]
+    )
+    finishes = _script_the_finish(monkeypatch)
+    x, _, origin = run.run((COULOMB_STAGE,))
+    assert finishes == [start]
+    assert origin == "scheduled" and x[0] == 1.1
+    assert run.stage_log[-1]["stage"] == "finish in the friction modes"
 
 
 def test_smooth_and_unscheduled_stages_are_not_restarted():
