@@ -106,7 +106,7 @@ def _script_the_finish(monkeypatch) -> list[float]:
     scripted run from its harvest; returns the harvests' points it started from."""
     started: list[float] = []
 
-    def finish(run, index, stage, harvest):
+    def finish(run, index, stage, harvest, source="its"):
         started.append(float(harvest.x[0]))
         run.x0, run.lam_x, run.lam_g = harvest.x, None, None
         outcome = run.run_stage(index, stage, label="finish in the friction modes")

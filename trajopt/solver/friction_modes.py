@@ -112,20 +112,20 @@ def group_slice(constraints: Constraints, name: str) -> slice:
 
 
 def finish_in_friction_modes(
-    run: StagedSolve, index: int, stage: Stage, harvest: Harvest
+    run: StagedSolve, index: int, stage: Stage, harvest: Harvest, source: str = "its"
 ) -> StageOutcome:
     """Run exact-friction stage ``index``, which ended unsolved after its
     restart, once more from ``harvest`` (its best complementary, feasible
-    iterate) with that iterate's friction modes fixed
-    (:func:`friction_mode_bounds`), warm and without multipliers; record it
-    as the stage (:meth:`StagedSolve.advance`)."""
+    iterate, passed by ``source``: "its" run or "its restart's") with that
+    iterate's friction modes fixed (:func:`friction_mode_bounds`), warm and
+    without multipliers; record it as the stage (:meth:`StagedSolve.advance`)."""
     base = run.bounds_for(stage)
     modes = read_friction_modes(run.full.prob.variables, base.ubx, harvest.x)
     bounds = friction_mode_bounds(run.full.prob, base, modes)
     run.x0, run.lam_x, run.lam_g, run.previous = harvest.x, None, None, None
     label = (
         f"{stage_label(index, stage)}, finished in the friction modes of "
-        f"its iteration {harvest.iteration}"
+        f"{source} iteration {harvest.iteration}"
     )
     again = dataclasses.replace(stage, warm_first=True, max_iter=FINISH_MAX_ITER)
     outcome = run.run_stage(index, again, bounds, label)
@@ -147,5 +147,5 @@ def rescue_exact_friction(
     if outcome.solved:
         return outcome
     if outcome.harvest is not None and outcome.harvest.objective < harvest.objective:
-        harvest = outcome.harvest
+        return finish_in_friction_modes(run, index, stage, outcome.harvest, "its restart's")
     return finish_in_friction_modes(run, index, stage, harvest)
