@@ -56,6 +56,10 @@ MANOEUVRE_DEFAULTS: dict[str, dict[str, Any]] = {
         # passed is polished under its own contacts (physical_fidelity.md,
         # "Harvesting on the defaults of 2026-12-25")
         "polish_harvest": True,
+        # feet that land planted, as RO's: with 1 m/s the default solve keeps the
+        # sketch's sequence and its landing step replays at the one-step maximum
+        # (physical_fidelity.md, "OD's feet land planted")
+        "landing_slip_max": 0.5,
     },
     "OU": {
         **_ROLLING,
