@@ -62,16 +62,35 @@ def test_the_bound_needs_a_step_and_a_pop():
         build_settings("OD", {"step_corner_clearance": "0"})
 
 
+def _node_and_midpoint_clearance(ref: ReferenceMotion, name: str) -> float:
+    """Closest distance [m] of ground point ``name`` to the step's corner at
+    the nodes and at the chords' midpoints: where the bound is imposed."""
+    settings = ref.meta["settings"]
+    corner = np.array([settings["step_edge_x"], settings["step_height"]])
+    points = ref["contact_point"][:, ref.contact(name)]
+    both = np.concatenate([points, (points[:-1] + points[1:]) / 2])
+    return float(np.linalg.norm(both - corner, axis=1).min())
+
+
 def test_the_shipped_od_keeps_its_bound_off_the_corner():
-    # solved under OD's default bound of 2 cm, which its tail reaches; the
-    # shipped OD of before, without it, passed at 1.6 cm (the solutions whose
-    # replays catch their tails: 1.4 cm and closer, docs/physical_fidelity.md)
+    # solved under OD's default bound of 2 cm, imposed at the nodes and the
+    # chords' midpoints, which its tail reaches (node 42, 2 cm out beside the
+    # corner); the straight chord from the node before comes 2 mm closer near
+    # its end, still clear of the 1.4 cm and closer at which replays caught
+    # their tails. The shipped OD of before, without the bound, passed at 1.6
+    # cm (docs/physical_fidelity.md, "Another machine, OD's sketch and its
+    # step's corner")
     ref = ReferenceMotion.load(shipped_reference_path("OD"))
     bound = ref.meta["settings"]["step_corner_clearance"]
     assert bound == 0.02
+    imposed = {
+        name: _node_and_midpoint_clearance(ref, name) for name in ("tail", "nose", "back_wheel")
+    }
+    assert min(imposed.values()) >= bound * (1 - 1e-6)
+    assert imposed["tail"] < bound + 1e-3  # the bound is active
     clearance = step_corner_clearance(ref)
-    assert min(clearance.values()) >= bound - 1e-3
-    assert clearance["tail"] < bound + 0.005 < min(clearance["back_wheel"], clearance["nose"])
+    assert 0.015 < clearance["tail"] <= imposed["tail"]
+    assert bound + 0.005 < min(clearance["back_wheel"], clearance["nose"])
     before = ReferenceMotion.load(PREVIOUS_OD)
     assert before.meta["settings"].get("step_corner_clearance") is None
     assert step_corner_clearance(before)["tail"] < 0.017
