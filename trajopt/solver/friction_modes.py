@@ -23,17 +23,38 @@ products exactly zero.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from trajopt.formulation.nlp_blocks import Constraints, DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
-from trajopt.solver.nlp import Bounds, Harvest
+from trajopt.solver.nlp import Bounds, CompiledNLP, Harvest, StageOutcome
 from trajopt.solver.stages import Stage, stage_label
 
-if TYPE_CHECKING:  # the solve imports this module
-    from trajopt.solver.solve import StagedSolve, StageOutcome
+
+class StagedRun(Protocol):
+    """What the finish uses of a staged solve
+    (:class:`trajopt.solver.solve.StagedSolve`, which imports this module):
+    the compiled NLP, where the next stage starts, and its stage runner."""
+
+    full: CompiledNLP
+    x0: np.ndarray
+    lam_x: np.ndarray | None
+    lam_g: np.ndarray | None
+    previous: str | None
+    last_stats: dict
+
+    def bounds_for(self, stage: Stage) -> Bounds: ...
+
+    def run_stage(
+        self, index: int, stage: Stage, bounds: Bounds | None = None, label: str | None = None
+    ) -> StageOutcome: ...
+
+    def restart_from_harvest(self, index: int, stage: Stage, harvest: Harvest) -> StageOutcome: ...
+
+    def advance(self, stage: Stage, outcome: StageOutcome) -> None: ...
+
 
 #: m/s: a loaded foot that slips less than this at a complementary point sticks
 STICK_SLIP = 1e-4
@@ -112,7 +133,7 @@ def group_slice(constraints: Constraints, name: str) -> slice:
 
 
 def finish_in_friction_modes(
-    run: StagedSolve, index: int, stage: Stage, harvest: Harvest, source: str = "its"
+    run: StagedRun, index: int, stage: Stage, harvest: Harvest, source: str = "its"
 ) -> StageOutcome:
     """Run exact-friction stage ``index``, which ended unsolved after its
     restart, once more from ``harvest`` (its best complementary, feasible
@@ -136,7 +157,7 @@ def finish_in_friction_modes(
 
 
 def rescue_exact_friction(
-    run: StagedSolve, index: int, stage: Stage, harvest: Harvest
+    run: StagedRun, index: int, stage: Stage, harvest: Harvest
 ) -> StageOutcome:
     """What follows exact-friction stage ``index`` when it ends unsolved,
     having passed the complementary, feasible iterate ``harvest``: the stage

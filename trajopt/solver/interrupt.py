@@ -4,7 +4,8 @@ CasADi turns a SIGINT that arrives inside IPOPT into a failed solver call, and
 the staged solve would carry on with its next stage. Instead, while
 :func:`handle_stop_signals` is active, a signal only records that a stop was
 asked for; IPOPT's iteration callback (every iteration, a few tens of
-milliseconds) and the solve's steps between stages see the request and end the
+milliseconds), the solve's steps between stages and the wait on CasADi's
+first solver build (:meth:`StopRequest.wait_for`) see the request and end the
 work with :class:`Interrupted`, which the command line turns into exit status
 128 + the signal's number (130 for SIGINT, 143 for SIGTERM) before anything is
 written.
@@ -13,8 +14,15 @@ written.
 from __future__ import annotations
 
 import signal
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TypeVar
+
+T = TypeVar("T")
+
+#: seconds between the stop checks of :meth:`StopRequest.wait_for`
+WAIT_POLL = 0.05
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -46,6 +54,30 @@ class StopRequest:
         """Raise :class:`Interrupted` if a stop was requested."""
         if self.signum is not None:
             raise Interrupted(self.signum, where)
+
+    def wait_for(self, work: Callable[[], T], where: str) -> T:
+        """``work()``, run in a daemon thread while this thread checks for a
+        stop every :data:`WAIT_POLL` seconds: a long call into C++ that checks
+        nothing itself (CasADi differentiating the NLP for the first IPOPT
+        solver, several seconds) can then be stopped at once. On a stop the
+        thread is left to finish on its own; the process is about to exit."""
+        result: list[T] = []
+        failure: list[BaseException] = []
+
+        def run() -> None:
+            try:
+                result.append(work())
+            except BaseException as exc:  # handed to the waiting thread
+                failure.append(exc)
+
+        worker = threading.Thread(target=run, name="trajopt-work", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            self.check(where)
+            worker.join(WAIT_POLL)
+        if failure:
+            raise failure[0]
+        return result[0]
 
 
 #: the process's stop request (one process, one request)

@@ -145,6 +145,21 @@ class Harvest:
     iteration: int
 
 
+@dataclass
+class StageOutcome:
+    """What one stage gave (:class:`trajopt.solver.solve.StagedSolve`): its point
+    and multipliers, and its log entry."""
+
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    stats: dict
+    solved: bool  # converged, complementary, and (scheduled) with exact friction
+    log: dict
+    #: the best complementary, feasible iterate (unscheduled stages only)
+    harvest: Harvest | None = None
+
+
 #: BLAS threads of the OpenBLAS that IPOPT's MUMPS uses, unless the caller's
 #: environment sets OPENBLAS_NUM_THREADS itself. A solve's KKT systems are a
 #: few thousand rows, so a second thread gains no time (benchmarks/

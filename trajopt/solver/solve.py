@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from trajopt.solver.nlp import (
     Bounds,
     Harvest,
     Progress,
+    StageOutcome,
     compile_problem,
     resplit,
     scheduled_bounds,
@@ -55,20 +55,6 @@ __all__ = [
     "solve_cold",
     "solve_warm",
 ]
-
-
-@dataclass
-class StageOutcome:
-    """What one stage gave: its point and multipliers, and its log entry."""
-
-    x: np.ndarray
-    lam_x: np.ndarray
-    lam_g: np.ndarray
-    stats: dict
-    solved: bool  # converged, complementary, and (scheduled) with exact friction
-    log: dict
-    #: the best complementary, feasible iterate (unscheduled stages only)
-    harvest: Harvest | None = None
 
 
 RESTART_MAX_ITER = 500  #: iteration limit of restart_from_harvest (docs/formulation.md)
@@ -155,7 +141,7 @@ class StagedSolve:
         )
         callback.label = label
         opts["iteration_callback"] = callback
-        solver = full.solver(opts)
+        solver = STOP.wait_for(lambda: full.solver(opts), f"{label}, building its solver")
         # on the start grid (off by default) every number IPOPT sees is the
         # same on every machine (trajopt.solver.grid)
         bits = start_grid_bits()
