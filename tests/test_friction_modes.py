@@ -16,7 +16,6 @@ from trajopt.formulation.settings import build_settings
 from trajopt.solver.friction_modes import (
     STICK_SLIP,
     friction_mode_bounds,
-    group_slice,
     read_friction_modes,
 )
 from trajopt.solver.guess import initial_guess
@@ -78,7 +77,7 @@ def test_the_bounds_make_every_friction_product_vanish(coulomb_stage):
     assert zero("slip_pos", still) and zero("slip_neg", still)
     assert hi["friction_pos"][0, still] > 0 and hi["friction_neg"][0, still] > 0
     # the cone is an equality where the foot slides, an inequality elsewhere
-    cone = group_slice(prob.constraints, "friction_cone")
+    cone = prob.constraints.slice_of("friction_cone")
     shape = V.unpack(bounds.ubx)["foot_normal"].shape
     upper = fixed.ubg[cone].reshape(shape, order="F")
     lower = fixed.lbg[cone].reshape(shape, order="F")
@@ -98,7 +97,7 @@ def test_nothing_else_changes(coulomb_stage):
         if name not in friction:
             assert np.array_equal(V.unpack(fixed.ubx)[name], before), name
             assert np.array_equal(V.unpack(fixed.lbx)[name], V.unpack(bounds.lbx)[name]), name
-    cone = group_slice(prob.constraints, "friction_cone")
+    cone = prob.constraints.slice_of("friction_cone")
     outside = np.ones(bounds.ubg.size, bool)
     outside[cone] = False
     assert np.array_equal(fixed.ubg[outside], bounds.ubg[outside])
@@ -111,4 +110,4 @@ def test_an_unknown_constraint_group_is_named():
     params, settings = build_settings("SO")
     prob = transcribe(params, settings)
     with pytest.raises(KeyError, match="no constraint group 'no_such_rows'"):
-        group_slice(prob.constraints, "no_such_rows")
+        prob.constraints.slice_of("no_such_rows")

@@ -67,18 +67,9 @@ def test_a_schedule_changes_bounds_only(manoeuvre):
         free = nlp_module.Bounds.of(full)
         assert np.sum(bounds.lbg == bounds.ubg) > np.sum(free.lbg == free.ubg)
         assert np.sum(bounds.lbx == bounds.ubx) > np.sum(free.lbx == free.ubx)
-        smooth = _group_slice(full, "smooth_friction")
+        smooth = full.constraints.slice_of("smooth_friction")
         assert np.all(bounds.ubg[smooth] == (np.inf if coulomb else 0.0))
     assert np.all(np.isinf(free.ubg[smooth])) and np.all(np.isinf(free.lbg[smooth]))
-
-
-def _group_slice(prob, name: str) -> slice:
-    offset = 0
-    for group, _, lo, _ in prob.constraints.groups:
-        if group == name:
-            return slice(offset, offset + lo.size)
-        offset += lo.size
-    raise KeyError(name)
 
 
 class _Failed:

@@ -82,11 +82,18 @@ class DecisionVariables:
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Flat vector from a dict of arrays (missing blocks take the guess)."""
-        parts = []
-        for name, b in self.blocks.items():
-            v = values.get(name)
-            parts.append(b.guess if v is None else np.broadcast_to(v, b.guess.shape))
-        return np.clip(self._flat(parts), self.lower(), self.upper())
+        parts = {
+            name: b.guess if values.get(name) is None else values[name]
+            for name, b in self.blocks.items()
+        }
+        return np.clip(self.flat(parts), self.lower(), self.upper())
+
+    def flat(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Flat vector of every block's array in ``values`` (say, bounds from
+        :meth:`unpack`), in the NLP's order, as given: no guess, no clipping."""
+        return self._flat(
+            np.broadcast_to(values[name], b.guess.shape) for name, b in self.blocks.items()
+        )
 
     def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
         out, offset = {}, 0
@@ -146,6 +153,15 @@ class Constraints:
 
     def upper(self) -> np.ndarray:
         return np.concatenate([hi.ravel(order="F") for _, _, _, hi in self.groups])
+
+    def slice_of(self, name: str) -> slice:
+        """Where group ``name`` lies in the flat constraint vector."""
+        offset = 0
+        for group, _, lo, _ in self.groups:
+            if group == name:
+                return slice(offset, offset + lo.size)
+            offset += lo.size
+        raise KeyError(f"no constraint group {name!r}")
 
     def violations(self, g: np.ndarray, count: int = 10) -> list[tuple[str, int, int, float]]:
         """The ``count`` worst-violated entries as (group, row, column, violation)."""

@@ -27,7 +27,7 @@ from typing import Protocol
 
 import numpy as np
 
-from trajopt.formulation.nlp_blocks import Constraints, DecisionVariables
+from trajopt.formulation.nlp_blocks import DecisionVariables
 from trajopt.formulation.ollie_problem import OllieProblem
 from trajopt.solver.nlp import Bounds, CompiledNLP, Harvest, StageOutcome
 from trajopt.solver.stages import Stage, stage_label
@@ -39,21 +39,21 @@ class StagedRun(Protocol):
     the compiled NLP, where the next stage starts, and its stage runner."""
 
     full: CompiledNLP
-    x0: np.ndarray
-    lam_x: np.ndarray | None
-    lam_g: np.ndarray | None
-    previous: str | None
-    last_stats: dict
 
     def bounds_for(self, stage: Stage) -> Bounds: ...
 
-    def run_stage(
-        self, index: int, stage: Stage, bounds: Bounds | None = None, label: str | None = None
+    def start_from(self, x: np.ndarray) -> None: ...
+
+    def run_and_advance(
+        self,
+        index: int,
+        stage: Stage,
+        run_as: Stage | None = None,
+        label: str | None = None,
+        bounds: Bounds | None = None,
     ) -> StageOutcome: ...
 
     def restart_from_harvest(self, index: int, stage: Stage, harvest: Harvest) -> StageOutcome: ...
-
-    def advance(self, stage: Stage, outcome: StageOutcome) -> None: ...
 
 
 #: m/s: a loaded foot that slips less than this at a complementary point sticks
@@ -111,25 +111,10 @@ def friction_mode_bounds(prob: OllieProblem, bounds: Bounds, modes: FrictionMode
         lower[name] = np.where(zero, 0.0, lower[name])
         upper[name] = np.where(zero, 0.0, upper[name])
     ubg = bounds.ubg.copy()
-    cone = group_slice(C, "friction_cone")
+    cone = C.slice_of("friction_cone")
     on_cone = (modes.slide_forward | modes.slide_back).ravel(order="F")
     ubg[cone] = np.where(on_cone, bounds.lbg[cone], ubg[cone])
-    return Bounds(_flat(V, lower), _flat(V, upper), bounds.lbg.copy(), ubg)
-
-
-def _flat(variables: DecisionVariables, values: dict[str, np.ndarray]) -> np.ndarray:
-    """The flat vector of ``values`` by block, in the NLP's order."""
-    return np.concatenate([values[name].ravel(order="F") for name in variables.blocks])
-
-
-def group_slice(constraints: Constraints, name: str) -> slice:
-    """Where constraint group ``name`` lies in the flat constraint vector."""
-    offset = 0
-    for group, _, lo, _ in constraints.groups:
-        if group == name:
-            return slice(offset, offset + lo.size)
-        offset += lo.size
-    raise KeyError(f"no constraint group {name!r}")
+    return Bounds(V.flat(lower), V.flat(upper), bounds.lbg.copy(), ubg)
 
 
 def finish_in_friction_modes(
@@ -143,16 +128,15 @@ def finish_in_friction_modes(
     base = run.bounds_for(stage)
     modes = read_friction_modes(run.full.prob.variables, base.ubx, harvest.x)
     bounds = friction_mode_bounds(run.full.prob, base, modes)
-    run.x0, run.lam_x, run.lam_g, run.previous = harvest.x, None, None, None
+    run.start_from(harvest.x)
     label = (
         f"{stage_label(index, stage)}, finished in the friction modes of "
         f"{source} iteration {harvest.iteration}"
     )
     again = dataclasses.replace(stage, warm_first=True, max_iter=FINISH_MAX_ITER)
-    outcome = run.run_stage(index, again, bounds, label)
+    outcome = run.run_and_advance(index, stage, run_as=again, label=label, bounds=bounds)
+    # the same dict as the stage log's entry
     outcome.log.update(friction_modes=modes.counts(), harvest_iteration=harvest.iteration)
-    run.last_stats = outcome.stats
-    run.advance(stage, outcome)
     return outcome
 
 
@@ -169,4 +153,4 @@ def rescue_exact_friction(
         return outcome
     if outcome.harvest is not None and outcome.harvest.objective < harvest.objective:
         return finish_in_friction_modes(run, index, stage, outcome.harvest, "its restart's")
-    return finish_in_friction_modes(run, index, stage, harvest)
+    return finish_in_friction_modes(run, index, stage, harvest, "its")

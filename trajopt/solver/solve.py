@@ -209,11 +209,11 @@ class StagedSolve:
         multipliers. IPOPT can pass next to a solution and wander there until
         its iteration limit without meeting its dual tolerance
         (docs/formulation.md, "A failed exact-friction stage, restarted")."""
-        self.x0, self.lam_x, self.lam_g, self.previous = harvest.x, None, None, None
+        self.start_from(harvest.x)
         label = f"{stage_label(index, stage)}, again from its best complementary iterate"
         label += f" (iteration {harvest.iteration})"
         again = dataclasses.replace(stage, warm_first=True, max_iter=RESTART_MAX_ITER)
-        return self._run_and_advance(index, stage, run_as=again, label=label)
+        return self.run_and_advance(index, stage, run_as=again, label=label)
 
     def advance(self, stage: Stage, outcome: StageOutcome) -> None:
         """Record a stage's outcome and set where the next stage starts.
@@ -234,7 +234,7 @@ class StagedSolve:
             self.x0, self.lam_x, self.lam_g = outcome.x, outcome.lam_x, outcome.lam_g
             self.previous = stage_mode(stage)
         else:
-            self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
+            self.start_from(restart)
 
     def polish(self, index: int, harvest: Harvest) -> None:
         """Solve the scheduled problem (exact friction) under the contacts of
@@ -250,7 +250,7 @@ class StagedSolve:
         if self.best is not None and harvest.objective >= self._merit(self.best[0]):
             return  # the iterate is no better than what is solved
         bounds = self._polish_bounds(harvest.x)
-        self.x0, self.lam_x, self.lam_g, self.previous = harvest.x, None, None, None
+        self.start_from(harvest.x)
         label = (
             f"stage {index + 1} polish (scheduled, Coulomb friction; "
             f"contacts of its iteration {harvest.iteration})"
@@ -263,7 +263,7 @@ class StagedSolve:
         if outcome.solved and better:
             self.best = (outcome.x, outcome.stats, "polished")
         restart = self.best[0] if self.best is not None else self.scheduled_end
-        self.x0, self.lam_x, self.lam_g, self.previous = restart, None, None, None
+        self.start_from(restart)
 
     def _polish_bounds(self, x: np.ndarray) -> Bounds:
         """The Coulomb-scheduled variant under the contacts ``x`` loads."""
@@ -279,12 +279,21 @@ class StagedSolve:
     def _merit(self, x: np.ndarray) -> float:
         return float(self.full.merit(x))
 
-    def _run_and_advance(
-        self, index: int, stage: Stage, run_as: Stage | None = None, label: str | None = None
+    def start_from(self, x: np.ndarray) -> None:
+        """Start the next stage at ``x`` without multipliers, as if after no stage."""
+        self.x0, self.lam_x, self.lam_g, self.previous = x, None, None, None
+
+    def run_and_advance(
+        self,
+        index: int,
+        stage: Stage,
+        run_as: Stage | None = None,
+        label: str | None = None,
+        bounds: Bounds | None = None,
     ) -> StageOutcome:
-        """Run stage ``index`` (as ``run_as``, by default itself) and record it
-        (:meth:`advance`, as ``stage``)."""
-        outcome = self.run_stage(index, run_as or stage, label=label)
+        """Run stage ``index`` (as ``run_as``, by default itself; under
+        ``bounds``, by default its own) and record it (:meth:`advance`, as ``stage``)."""
+        outcome = self.run_stage(index, run_as or stage, bounds, label)
         self.last_stats = outcome.stats
         self.advance(stage, outcome)
         return outcome
@@ -307,12 +316,12 @@ class StagedSolve:
         for index, stage in enumerate(stages, start=first_index):
             if stage.skip_if_solved and self.best is not None and self.best[2] == "unscheduled":
                 continue
-            outcome = self._run_and_advance(index, stage)
+            outcome = self.run_and_advance(index, stage)
             last = index == first_index + len(stages) - 1
             if worth_retrying(stage, outcome.stats.get("return_status", ""), last):
                 label = f"{stage_label(index, stage)}, again from where its step failed"
                 again = dataclasses.replace(stage, warm_first=True)
-                outcome = self._run_and_advance(index, stage, run_as=again, label=label)
+                outcome = self.run_and_advance(index, stage, run_as=again, label=label)
             if (
                 stage_mode(stage) == "coulomb"
                 and not outcome.solved
